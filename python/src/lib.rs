@@ -14,7 +14,7 @@ mod rows;
 mod simulate;
 /// The command line's checks and messages, compiled in from its source (one definition of each
 /// message); not every helper there is needed here.
-#[path = "../../src/cli/state.rs"]
+#[path = "../../src/bin/furuta/state.rs"]
 #[allow(dead_code)]
 mod state;
 

@@ -1,4 +1,9 @@
-//! The `furuta` command line: argument definitions, dispatch and error reporting.
+//! The `furuta` command line: list the shipped pendulum models, show their derived equations,
+//! evaluate their dynamics on JSON lines, and simulate them. This file holds the argument
+//! definitions, dispatch and error reporting; each subcommand has its module beside it.
+//!
+//! Run `furuta --help` (or `cargo run --release --bin furuta -- --help`) for the subcommands;
+//! `docs/cli.md` has usage examples.
 //!
 //! Every subcommand returns `Result<(), Failure>`; [`main`] turns a [`Failure`] into one line on
 //! standard error and an exit status: 2 for a human mistake (unknown model, bad or missing flag,
