@@ -14,7 +14,7 @@ use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::Model;
 
-use super::simulate::parameter_list;
+use super::flags::{numbers, Params, ParamsArg};
 use super::state;
 use super::{unknown_model, Failure};
 
@@ -29,9 +29,9 @@ pub struct AnimateArgs {
     /// The model the run used (see `furuta list`).
     #[arg(long)]
     pub model: String,
-    /// The parameters the run changed from the model's defaults, e.g. `m1=0.3,L2=0.2`.
-    #[arg(long, value_name = "NAME=VALUE,...")]
-    pub params: Option<String>,
+    /// The parameters the run changed (`--params` of `simulate`).
+    #[command(flatten)]
+    pub params: ParamsArg,
     /// The constant torques the run used, shown beside the animation (default 0, or the CSV's
     /// columns named like the model's torques).
     #[arg(long, value_name = "U,...", allow_hyphen_values = true)]
@@ -59,26 +59,11 @@ pub struct Frame {
 /// Runs `animate` with `args`.
 pub fn run(args: &AnimateArgs) -> Result<(), Failure> {
     check_out(&args.out)?;
-    let params = args
-        .params
-        .as_deref()
-        .map(parameter_list)
-        .transpose()?
-        .unwrap_or_default();
+    let params = args.params.parse()?;
     let u = args
         .u
         .as_deref()
-        .map(|text| {
-            text.split(',')
-                .map(|s| match s.trim().parse::<f64>() {
-                    Ok(x) if x.is_finite() => Ok(x),
-                    _ => Err(Failure::Usage(format!(
-                        "--u {text}: '{}' is not a finite number",
-                        s.trim()
-                    ))),
-                })
-                .collect::<Result<Vec<f64>, Failure>>()
-        })
+        .map(|text| numbers("u", text))
         .transpose()?;
     let text = fs::read_to_string(&args.csv)
         .map_err(|e| Failure::Usage(format!("{}: cannot read it: {e}", args.csv.display())))?;
@@ -118,7 +103,7 @@ pub fn check_out(path: &Path) -> Result<(), Failure> {
 struct Job {
     csv_name: String,
     text: String,
-    params: Vec<(String, f64)>,
+    params: Params,
     u: Option<Vec<f64>>,
     out: PathBuf,
 }
@@ -135,10 +120,7 @@ impl Visitor for Job {
         M: Model<NQ, NU, Scalar = f64>,
     {
         let mut model = base;
-        for (key, value) in &self.params {
-            state::set_parameter(&mut model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
+        self.params.apply(&mut model, name)?;
         if let Some(u) = &self.u {
             if u.len() != NU {
                 return Err(Failure::Usage(format!(

@@ -1,9 +1,8 @@
 //! `furuta basin`: the basin of attraction of a controller, mapped on a grid of initial
 //! conditions run in parallel on the nonlinear model; CSV and a heat map.
 
-use std::fs::File;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -20,9 +19,9 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use super::control::{self, At, Weights};
-use super::plot::{self, ImageFormat};
-use super::simulate::{numbers, parameter_list};
-use super::{state, unknown_model, Failure};
+use super::flags::{create, numbers, LimitArg, Params, ParamsArg, WeightArgs};
+use super::plot::{self, DrawResult, Figure, ImageFormat};
+use super::{unknown_model, Failure};
 
 /// A state is settled when every entry of its local state `x = (ξ, ξ̇)` is within this.
 pub const SETTLED: f64 = 1e-2;
@@ -92,18 +91,12 @@ pub struct BasinArgs {
     /// The integrator of each run.
     #[arg(long, value_enum, default_value_t = BasinIntegrator::Rk4)]
     pub integrator: BasinIntegrator,
-    /// Torque limit (default: the model's, see `simulate --controller`).
-    #[arg(long, value_name = "U,...")]
-    pub u_max: Option<String>,
-    /// Diagonal of the LQR's state weight Q (default: ones).
-    #[arg(long, value_name = "D1,...", allow_hyphen_values = true)]
-    pub q: Option<String>,
-    /// Diagonal of the LQR's input weight R (default: ones).
-    #[arg(long, value_name = "R1,...", allow_hyphen_values = true)]
-    pub r: Option<String>,
-    /// Parameters to change from the model's defaults, e.g. `m1=0.3,L2=0.2`.
-    #[arg(long, value_name = "NAME=VALUE,...")]
-    pub params: Option<String>,
+    #[command(flatten)]
+    pub limit: LimitArg,
+    #[command(flatten)]
+    pub weights: WeightArgs,
+    #[command(flatten)]
+    pub params: ParamsArg,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -129,7 +122,7 @@ pub struct Cell {
 struct Job {
     at: At,
     weights: Weights,
-    params: Vec<(String, f64)>,
+    params: Params,
     grid: usize,
     over: Option<Vec<String>>,
     range: Option<Vec<f64>>,
@@ -198,20 +191,15 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
     };
     let job = Job {
         at: At::parse(&args.at)?,
-        weights: Weights::parse(args.q.as_deref(), args.r.as_deref())?,
-        params: args
-            .params
-            .as_deref()
-            .map(parameter_list)
-            .transpose()?
-            .unwrap_or_default(),
+        weights: args.weights.parse()?,
+        params: args.params.parse()?,
         grid: args.grid,
         over,
         range,
         t_end: args.t_end,
         dt: args.dt,
         method: args.integrator,
-        u_max: args.u_max.clone(),
+        u_max: args.limit.u_max.clone(),
         threads,
         csv: Box::new(io::sink()),
         csv_to_stdout: false,
@@ -233,15 +221,6 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         ..job
     };
     furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))?
-}
-
-fn create(flag: &str, path: &Path) -> Result<File, Failure> {
-    File::create(path).map_err(|e| {
-        Failure::Usage(format!(
-            "--{flag} {}: cannot create it: {e}",
-            path.display()
-        ))
-    })
 }
 
 /// Runs one initial condition: `x(0)` with `x[i] = a`, `x[j] = b`.
@@ -358,10 +337,7 @@ impl Visitor for Job {
         M: Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
         let mut model = base;
-        for (key, value) in &self.params {
-            state::set_parameter(&mut model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
+        self.params.apply(&mut model, name)?;
         let (u_max, default_limit) = control::torque_limit(&model, name, self.u_max.as_deref())?;
         let (_, lqr) = control::design(&model, name, &self.at, &self.weights)?;
         let coords = lqr.coords();
@@ -483,7 +459,7 @@ impl Visitor for Job {
                 cells: &cells,
                 t_end: self.t_end,
             };
-            match draw_file(path, *format, &data) {
+            match plot::write_image(path, *format, (900, 800), &data) {
                 Ok(Some(note)) => {
                     let _ = writeln!(io::stderr(), "note: {note}");
                 }
@@ -524,30 +500,6 @@ struct HeatMap<'a> {
     t_end: f64,
 }
 
-fn draw_file(path: &Path, format: ImageFormat, data: &HeatMap) -> Result<Option<String>, String> {
-    let labels = plot::register_font().is_some();
-    let size = (900, 800);
-    let fail = |e: String| format!("drawing {}: {e}", path.display());
-    match format {
-        ImageFormat::Png => {
-            let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw(&root, data, labels).map_err(|e| fail(e.to_string()))?;
-            root.present().map_err(|e| fail(e.to_string()))?;
-        }
-        ImageFormat::Svg => {
-            let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(&root, data, labels).map_err(|e| fail(e.to_string()))?;
-            root.present().map_err(|e| fail(e.to_string()))?;
-        }
-    }
-    Ok((!labels).then(|| {
-        format!(
-            "no font found, so {} has no text; set FURUTA_FONT to a .ttf file",
-            path.display()
-        )
-    }))
-}
-
 /// Settling time → colour: dark blue (fast) to yellow (at the end); not caught is grey.
 fn color(c: &Cell, t_end: f64) -> RGBColor {
     match c.settle {
@@ -560,7 +512,15 @@ fn color(c: &Cell, t_end: f64) -> RGBColor {
     }
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+impl Figure for HeatMap<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        labels: bool,
+    ) -> DrawResult<DB> {
+        draw(root, self, labels)
+    }
+}
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,

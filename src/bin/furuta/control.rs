@@ -6,7 +6,7 @@ use furuta::control::{default_input_limit, ControlError, EnergySwingUp, LocalLqr
 use furuta::nalgebra::{DMatrix, SVector};
 use furuta::Model;
 
-use super::simulate::numbers;
+use super::flags::numbers;
 use super::state;
 use super::Failure;
 

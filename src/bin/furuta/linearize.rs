@@ -9,7 +9,7 @@ use furuta::nalgebra::{Complex, DMatrix, SVector};
 use furuta::{Model, WithScalar};
 use serde_json::{json, Value};
 
-use super::simulate::parameter_list;
+use super::flags::{Params, ParamsArg};
 use super::state;
 use super::{unknown_model, Failure};
 
@@ -22,9 +22,8 @@ pub struct LinearizeArgs {
     /// `q=A,B,…` (ambient components link by link, checked to be an equilibrium).
     #[arg(long, value_name = "inverted|hanging|q=A,B,…")]
     pub at: String,
-    /// Parameters changed from the defaults, `NAME=VALUE,…`.
-    #[arg(long, value_name = "NAME=VALUE,…")]
-    pub params: Option<String>,
+    #[command(flatten)]
+    pub params: ParamsArg,
     /// Also compute the Lie brackets of the drift and input fields up to this depth and the
     /// accessibility rank (at most 5 for a 3-DOF model, 7 for a 2-DOF one).
     #[arg(long, value_name = "K")]
@@ -64,10 +63,7 @@ fn parse_at(text: &str) -> Result<At, Failure> {
 /// Runs `furuta linearize`.
 pub fn run(args: &LinearizeArgs) -> Result<(), Failure> {
     let at = parse_at(&args.at)?;
-    let params = match &args.params {
-        Some(p) => parameter_list(p)?,
-        None => Vec::new(),
-    };
+    let params = args.params.parse()?;
     let value = furuta::models::visit(
         &args.model,
         Linearize {
@@ -85,7 +81,7 @@ pub fn run(args: &LinearizeArgs) -> Result<(), Failure> {
 
 struct Linearize {
     at: At,
-    params: Vec<(String, f64)>,
+    params: Params,
     brackets: Option<usize>,
 }
 
@@ -119,10 +115,7 @@ impl Visitor for Linearize {
     where
         M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU>,
     {
-        for (key, value) in &self.params {
-            state::set_parameter(&mut model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
+        self.params.apply(&mut model, name)?;
         let eq = match &self.at {
             At::Inverted => Equilibrium::inverted(&model),
             At::Hanging => Equilibrium::hanging(&model),

@@ -9,8 +9,8 @@ use furuta::Model;
 use serde_json::{json, Value};
 
 use super::control::{self, At, Weights};
-use super::simulate::parameter_list;
-use super::{state, unknown_model, Failure};
+use super::flags::{Params, ParamsArg, WeightArgs};
+use super::{unknown_model, Failure};
 
 /// Arguments of `lqr`.
 #[derive(Debug, Args)]
@@ -25,34 +25,24 @@ pub struct LqrArgs {
         allow_hyphen_values = true
     )]
     pub at: String,
-    /// Diagonal of the state weight Q on x = (ξ, ξ̇) of `furuta linearize` (default: ones).
-    #[arg(long, value_name = "D1,D2,...", allow_hyphen_values = true)]
-    pub q: Option<String>,
-    /// Diagonal of the input weight R (default: ones).
-    #[arg(long, value_name = "R1,...", allow_hyphen_values = true)]
-    pub r: Option<String>,
-    /// Parameters to change from the model's defaults, e.g. `m1=0.3,L2=0.2`.
-    #[arg(long, value_name = "NAME=VALUE,...")]
-    pub params: Option<String>,
+    #[command(flatten)]
+    pub weights: WeightArgs,
+    #[command(flatten)]
+    pub params: ParamsArg,
 }
 
 struct Job {
     at: At,
     weights: Weights,
-    params: Vec<(String, f64)>,
+    params: Params,
 }
 
 /// Runs `lqr` with `args`.
 pub fn run(args: &LqrArgs) -> Result<(), Failure> {
     let job = Job {
         at: At::parse(&args.at)?,
-        weights: Weights::parse(args.q.as_deref(), args.r.as_deref())?,
-        params: args
-            .params
-            .as_deref()
-            .map(parameter_list)
-            .transpose()?
-            .unwrap_or_default(),
+        weights: args.weights.parse()?,
+        params: args.params.parse()?,
     };
     let text =
         furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))??;
@@ -83,10 +73,7 @@ impl Visitor for Job {
         M: Model<NQ, NU, Scalar = f64>,
     {
         let mut model = base;
-        for (key, value) in &self.params {
-            state::set_parameter(&mut model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
+        self.params.apply(&mut model, name)?;
         let (eq, lqr) = control::design(&model, name, &self.at, &self.weights)?;
         let design = lqr.lqr();
         let coords = lqr.coords();

@@ -16,6 +16,7 @@ mod check;
 mod control;
 mod demo;
 mod eval;
+mod flags;
 mod linearize;
 mod list;
 mod lqr;

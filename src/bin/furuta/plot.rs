@@ -241,13 +241,34 @@ fn unwrap(prev: f64, a: f64) -> f64 {
     a + tau * ((prev - a) / tau).round()
 }
 
-/// Writes the plot to `path` in `format`, `size` pixels (width, height). Returns a note for the
-/// user when no font was found and the plot carries no text.
-pub fn write(
+/// A picture drawn with plotters on any backend: `simulate`'s time series ([`PlotData`]) and
+/// `basin`'s heat map, written by [`write_image`].
+pub trait Figure {
+    /// Draws the picture on `root`; without `labels` (no font was found) it draws no text.
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        labels: bool,
+    ) -> DrawResult<DB>;
+}
+
+impl Figure for PlotData<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        labels: bool,
+    ) -> DrawResult<DB> {
+        draw(root, self, labels)
+    }
+}
+
+/// Writes `figure` to `path` in `format`, `size` pixels (width, height). Returns a note for the
+/// user when no font was found and the picture carries no text.
+pub fn write_image(
     path: &Path,
     format: ImageFormat,
     size: (u32, u32),
-    data: &PlotData,
+    figure: &impl Figure,
 ) -> Result<Option<String>, String> {
     let font = register_font();
     let labels = font.is_some();
@@ -255,12 +276,16 @@ pub fn write(
     match format {
         ImageFormat::Png => {
             let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw(&root, data, labels).map_err(|e| fail(e.to_string()))?;
+            figure
+                .draw(&root, labels)
+                .map_err(|e| fail(e.to_string()))?;
             root.present().map_err(|e| fail(e.to_string()))?;
         }
         ImageFormat::Svg => {
             let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(&root, data, labels).map_err(|e| fail(e.to_string()))?;
+            figure
+                .draw(&root, labels)
+                .map_err(|e| fail(e.to_string()))?;
             root.present().map_err(|e| fail(e.to_string()))?;
         }
     }
@@ -316,7 +341,8 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+/// What drawing on a backend `DB` returns.
+pub type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,

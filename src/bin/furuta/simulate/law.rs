@@ -1,0 +1,110 @@
+//! The input law of a run: constant inputs, or a controller (`--controller`) with the lines that
+//! describe it before and after the run.
+
+use furuta::control::{Controller, EnergySwingUp, LocalLqr, Saturated, Supervisor};
+use furuta::nalgebra::SVector;
+use furuta::Model;
+
+use super::super::control::{self, At, Weights};
+use super::super::Failure;
+use super::args::ControllerKind;
+
+/// The input law of a run.
+pub enum Law<M, const NQ: usize, const NU: usize> {
+    /// Constant torques.
+    Constant(SVector<f64, NU>),
+    /// A saturated LQR.
+    Lqr(Box<Saturated<LocalLqr<NQ, NU>, NU>>),
+    /// The swing-up supervisor.
+    SwingUp(Box<Supervisor<EnergySwingUp<M, NQ, NU>, NQ, NU>>),
+}
+
+impl<M, const NQ: usize, const NU: usize> Law<M, NQ, NU>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    /// The law for `model` (called `name`): the constant input `u` without a controller, else the
+    /// controller designed with `weights` and limited to `u_max` (the model's default when not
+    /// given), with a line describing it.
+    pub fn new(
+        model: &M,
+        name: &str,
+        controller: Option<ControllerKind>,
+        u: SVector<f64, NU>,
+        u_max: Option<&str>,
+        weights: &Weights,
+    ) -> Result<(Self, Option<String>), Failure> {
+        let Some(kind) = controller else {
+            return Ok((Law::Constant(u), None));
+        };
+        let (u_max, default) = control::torque_limit(model, name, u_max)?;
+        let limit = control::limit_text(&u_max, default);
+        Ok(match kind {
+            ControllerKind::Lqr => {
+                let (_, lqr) = control::design(model, name, &At::Inverted, weights)?;
+                let text = format!(
+                    "controller: lqr at the inverted equilibrium, K = {} on x = ({}), \
+                     torque limit {limit}",
+                    control::row_text(lqr.gain()),
+                    control::state_names(&lqr.coords()).join(", ")
+                );
+                (Law::Lqr(Box::new(Saturated::new(lqr, u_max))), Some(text))
+            }
+            ControllerKind::SwingUp => {
+                let sup = control::swing_up(model, name, weights, u_max)?;
+                let text = format!(
+                    "controller: swing-up (energy, Åström–Furuta) then lqr at the \
+                     inverted equilibrium, K = {}, catch at x'Sx <= {:.4e}, release above \
+                     {:.4e}, sampled every {} s; torque limit {limit}",
+                    control::row_text(sup.lqr.gain()),
+                    sup.catch * sup.unsaturated_level(),
+                    sup.release * sup.unsaturated_level(),
+                    control::SAMPLE_PERIOD
+                );
+                (Law::SwingUp(Box::new(sup)), Some(text))
+            }
+        })
+    }
+
+    /// The input at time `t` and state `(q, q̇)`.
+    pub fn control(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
+        match self {
+            Law::Constant(u) => *u,
+            Law::Lqr(c) => c.control(t, q, qd),
+            Law::SwingUp(c) => c.control(t, q, qd),
+        }
+    }
+
+    /// What the controller did, after the run: the largest input applied, and whether the
+    /// swing-up ended balancing or the LQR lost the state.
+    pub fn outcome(&self, largest_input: f64) -> String {
+        let mut text = format!("largest |u| applied: {largest_input:.6} (N·m or V)");
+        match self {
+            Law::SwingUp(sup) => text.push_str(&match sup.balancing_since() {
+                Some(t) => format!(
+                    "\nbalancing since t = {t:.3} s ({} mode switches)",
+                    sup.switches()
+                ),
+                None => format!(
+                    "\nnot balancing at the end ({} mode switches)",
+                    sup.switches()
+                ),
+            }),
+            Law::Lqr(c) => {
+                if let Some(e) = c.inner.left_region() {
+                    text.push_str(&format!("\nthe LQR lost the state: {e}"));
+                }
+            }
+            Law::Constant(_) => {}
+        }
+        text
+    }
+
+    /// Why the law has no input, when it is the LQR that left its region.
+    pub fn no_input_reason(&self) -> Option<String> {
+        match self {
+            Law::Lqr(c) => c.inner.left_region().map(|e| e.to_string()),
+            _ => None,
+        }
+    }
+}

@@ -1,0 +1,332 @@
+//! `furuta simulate`: integrate a model from an initial state; CSV, a summary, a plot.
+//!
+//! [`args`] reads and checks the flags into a [`Sim`], the model's visit here takes the initial
+//! state, the input law ([`law`]) and runs the integrator, [`sink`] writes what each state
+//! gives, and [`summary`] says how the run went.
+
+mod args;
+mod law;
+mod sink;
+mod summary;
+
+use std::cell::{Cell, RefCell};
+use std::io::{self, Write};
+use std::time::Instant;
+
+use furuta::integrate::{DormandPrince, FixedStep, Integrator, Lgvi, Rk4, Run};
+use furuta::models::Visitor;
+use furuta::nalgebra::SVector;
+use furuta::state::State;
+use furuta::{IntegrateError, Model};
+
+use super::animate::{self, Frame};
+use super::plot;
+use super::state::{self, Link};
+use super::{unknown_model, Failure};
+pub use args::SimulateArgs;
+use args::{Method, Schedule, Sim, Span};
+use law::Law;
+use sink::Sink;
+
+/// Initial states within this of the manifold (per link) are used as given.
+const EXACT: f64 = 1e-9;
+/// Initial states within this of the manifold are projected onto it (with a note); farther ones
+/// are refused.
+const PROJECTABLE: f64 = 1e-3;
+
+/// Runs `simulate` with `args`.
+pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
+    let sim = Sim::parse(args)?;
+    furuta::models::visit(&args.model, sim).ok_or_else(|| unknown_model(&args.model))?
+}
+
+/// The initial state: as given when it is on the manifold to [`EXACT`], projected onto it (with
+/// a note) within [`PROJECTABLE`], refused beyond.
+fn initial_state<const NQ: usize>(
+    manifolds: &'static [furuta::Manifold],
+    q: &[f64],
+    qd: &[f64],
+    links: &[Link],
+    notes: &mut Vec<String>,
+) -> Result<State<NQ>, Failure> {
+    let mut project = false;
+    for link in links {
+        let (qi, qdi) = (link.of(q), link.of(qd));
+        let n = state::norm(qi);
+        let off = (n - 1.0).abs();
+        if off.is_nan() || off > PROJECTABLE {
+            return Err(Failure::Usage(format!(
+                "--q0: link {} ({}) = {} has length {n}, not 1; give a unit vector",
+                link.number,
+                link.manifold.name(),
+                state::vector(qi)
+            )));
+        }
+        if off > EXACT {
+            notes.push(format!(
+                "q0 link {} had length {n}; normalized",
+                link.number
+            ));
+            project = true;
+        }
+        // Tangency relative to the link's speed, measured on the normalized link.
+        let d = state::dot(qi, qdi) / n;
+        if d.is_nan() || d.abs() > PROJECTABLE * state::norm(qdi).max(1.0) {
+            return Err(Failure::Usage(format!(
+                "--qdot0: link {} = {} is not tangent to q0 link {} = {} (their dot product is {d})",
+                link.number,
+                state::vector(qdi),
+                link.number,
+                state::vector(qi)
+            )));
+        }
+        if d.abs() > EXACT * state::norm(qdi).max(1.0) {
+            notes.push(format!(
+                "qdot0 link {} had a normal component {d:.3e}; removed",
+                link.number
+            ));
+            project = true;
+        }
+    }
+    let q = SVector::<f64, NQ>::from_column_slice(q);
+    let qd = SVector::<f64, NQ>::from_column_slice(qd);
+    let made = if project {
+        State::new_projected(manifolds, q, qd)
+    } else {
+        State::new(manifolds, q, qd)
+    };
+    made.map_err(|e| Failure::Usage(format!("--q0/--qdot0: {e}")))
+}
+
+impl Schedule {
+    /// Runs the integrator on `model` from `s0`, handing every state to `observer`.
+    fn run<M, C, O, const NQ: usize, const NU: usize>(
+        &self,
+        model: &M,
+        s0: &State<NQ>,
+        control: C,
+        observer: O,
+    ) -> Result<Run<NQ>, IntegrateError>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+        C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
+        O: FnMut(f64, &State<NQ>),
+    {
+        let dt = self.dt;
+        match (self.method, self.span) {
+            (Method::Rk4, Span::Steps(n)) => {
+                Rk4::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
+            }
+            (Method::Rk4, Span::Until(t)) => {
+                Rk4::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
+            }
+            (Method::Lgvi, Span::Steps(n)) => {
+                Lgvi::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
+            }
+            (Method::Lgvi, Span::Until(t)) => {
+                Lgvi::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
+            }
+            (Method::Dopri, _) => {
+                // A run whose step size collapses would write a row per step: stop it at a
+                // hundred times the steps of --dt instead of the library's 10⁸.
+                let expected = (self.t_end / dt).ceil().min(1e8) as usize;
+                let dopri = DormandPrince {
+                    h_max: dt,
+                    max_steps: expected.saturating_mul(100).clamp(1_000_000, 100_000_000),
+                    ..DormandPrince::new(self.tol, self.tol)
+                };
+                dopri.integrate_until(model, s0, 0.0, self.t_end, control, observer)
+            }
+        }
+    }
+}
+
+/// Writes `note: …` on standard error.
+fn note(text: &str) {
+    let _ = writeln!(io::stderr(), "note: {text}");
+}
+
+impl Sim {
+    /// The model with `--params` applied and the constant input `--u`, with `--q0`, `--qdot0`
+    /// and `--u` checked against the model's sizes.
+    fn configure<M, const NQ: usize, const NU: usize>(
+        &mut self,
+        name: &str,
+        mut model: M,
+    ) -> Result<(M, SVector<f64, NU>), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        self.params.apply(&mut model, name)?;
+        state::check_len("--q0", &self.q0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+        state::check_len("--qdot0", &self.qd0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+        let u = match self.u.take() {
+            Some(u) if u.len() == NU => u,
+            Some(u) => {
+                return Err(Failure::Usage(format!(
+                    "--u has {} values, {name} has {}",
+                    u.len(),
+                    state::torques_phrase(M::TORQUES)
+                )))
+            }
+            None => vec![0.0; NU],
+        };
+        Ok((model, SVector::<f64, NU>::from_column_slice(&u)))
+    }
+
+    /// Writes the plot of the run's samples, when asked for.
+    fn draw<M, const NQ: usize, const NU: usize>(
+        &self,
+        model: &M,
+        name: &str,
+        links: &[Link],
+        samples: Option<&plot::Recorder>,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        let (Some(r), Some((path, format, size))) = (samples, &self.plot) else {
+            return Ok(());
+        };
+        let hanging = plot::hanging(model);
+        let names = sink::component_names("q", links);
+        let data = plot::PlotData {
+            title: name,
+            names: &names,
+            samples: r,
+            kind: self.plot_kind,
+            links,
+            hanging: &hanging,
+        };
+        match plot::write_image(path, *format, *size, &data) {
+            Ok(Some(text)) => note(&text),
+            Ok(None) => {}
+            Err(e) => return Err(Failure::Failed(e)),
+        }
+        Ok(())
+    }
+}
+
+/// Gives each frame the input of the last evaluation at or before its time (`u`, the constant
+/// input, before the first).
+fn frame_inputs<const NU: usize>(
+    frames: &mut [Frame],
+    applied: &[(f64, SVector<f64, NU>)],
+    u: &SVector<f64, NU>,
+) {
+    let mut k = 0;
+    for f in frames {
+        while k + 1 < applied.len() && applied[k + 1].0 <= f.t {
+            k += 1;
+        }
+        let uk = match applied.get(k) {
+            Some((t, uk)) if *t <= f.t || k + 1 == applied.len() => uk,
+            _ => u,
+        };
+        f.u = uk.as_slice().to_vec();
+    }
+}
+
+impl Visitor for Sim {
+    type Output = Result<(), Failure>;
+
+    fn visit<M, const NQ: usize, const NU: usize>(
+        mut self,
+        name: &'static str,
+        base: M,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        let (model, u) = self.configure(name, base)?;
+        let links = state::links(M::MANIFOLDS);
+        // Friction and motors (their back-EMF) dissipate even without an input.
+        let dissipative = M::PARAMETERS.iter().any(|p| {
+            matches!(
+                p.kind,
+                furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
+            )
+        });
+        let (law, description) = Law::new(
+            &model,
+            name,
+            self.controller,
+            u,
+            self.u_max.as_deref(),
+            &self.weights,
+        )?;
+        let torqued = dissipative || self.controller.is_some() || u.iter().any(|&x| x != 0.0);
+        let largest_input = Cell::new(0.0f64);
+        // The inputs as applied (time of each evaluation), for the animation's input readout.
+        let applied = RefCell::new(Vec::<(f64, SVector<f64, NU>)>::new());
+        let animating = self.animate.is_some();
+        let control_law = |t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>| {
+            let u = law.control(t, q, qd);
+            largest_input.set(u.iter().fold(largest_input.get(), |m, x| m.max(x.abs())));
+            if animating {
+                applied.borrow_mut().push((t, u));
+            }
+            u
+        };
+        let mut notes = Vec::new();
+        let s0: State<NQ> = initial_state(M::MANIFOLDS, &self.q0, &self.qd0, &links, &mut notes)?;
+        for text in &notes {
+            note(text);
+        }
+
+        let header = sink::header(&links);
+        writeln!(self.csv.writer, "{}", header.join(",")).map_err(|e| self.csv.failure(e))?;
+        let mut sink = Sink::new(
+            &model,
+            self.csv.writer.as_mut(),
+            self.every,
+            model.energy(s0.q(), s0.qd()),
+            NQ,
+            self.plot.is_some(),
+            animating,
+            self.schedule.t_end,
+        );
+        let start = Instant::now();
+        let result = self
+            .schedule
+            .run(&model, &s0, control_law, |t, s: &State<NQ>| {
+                sink.see::<NQ, NU>(t, s)
+            });
+        let elapsed = start.elapsed();
+        if let Ok(run) = &result {
+            sink.last::<NQ, NU>(run.t, &run.state);
+        }
+        let recorded = sink.close().map_err(|e| self.csv.failure(e))?;
+        self.csv.writer.flush().map_err(|e| self.csv.failure(e))?;
+
+        self.draw(&model, name, &links, recorded.samples.as_ref())?;
+        if let (Some(mut frames), Some(path)) = (recorded.frames, &self.animate) {
+            frame_inputs(&mut frames, &applied.borrow(), &u);
+            if !frames.is_empty() {
+                animate::write_page(&model, name, &frames, path)?;
+            }
+        }
+        let method = self.schedule.method;
+        match result {
+            Ok(run) => {
+                let mut text = summary::summary(
+                    name,
+                    method,
+                    run.t,
+                    &run.diagnostics,
+                    elapsed,
+                    recorded.busy,
+                    torqued,
+                );
+                if let Some(d) = &description {
+                    text = format!("{d}\n{}\n{text}", law.outcome(largest_input.get()));
+                }
+                let _ = writeln!(io::stderr(), "{text}");
+                Ok(())
+            }
+            Err(e) => Err(summary::stopped(method, self.controller, e, || {
+                law.no_input_reason()
+            })),
+        }
+    }
+}
