@@ -1,8 +1,11 @@
 //! The pendulum models shipped with furuta, one file each.
 //!
 //! Each file declares one model with `furuta_core::pendulum!`. To add a variant, write a new
-//! file beside these and add one line to the `models!` list at the bottom of this file: the
-//! name users type, the file's module, and the type it declares.
+//! file beside these and add one line to the list in [`for_each_model!`] at the bottom of this
+//! file: the name users type, the file's module (its file name without `.rs`), and the type it
+//! declares. That list is the registry: [`MODELS`], [`visit`], the command line, the Python
+//! package, the snapshot tests, the benchmarks and the compiler's tests (which read the list
+//! from this file) all derive from it, and a test fails when a file here is not in it.
 
 #![warn(missing_docs)]
 
@@ -19,6 +22,8 @@ pub struct Entry {
     pub manifold: &'static str,
     /// One-line description.
     pub description: &'static str,
+    /// The model's source file, relative to this crate's folder (`conventional.rs`, …).
+    pub file: &'static str,
 }
 
 /// Something to do with a model chosen by name at run time, monomorphised per model (no dynamic
@@ -51,6 +56,7 @@ macro_rules! models {
             dof: <$ty>::DOF,
             manifold: <$ty>::MANIFOLD,
             description: <$ty>::DESCRIPTION,
+            file: concat!(stringify!($module), ".rs"),
         }),*];
 
         /// Runs `visitor` on the model called `name` (with its default parameters); `None` when
@@ -64,9 +70,33 @@ macro_rules! models {
     };
 }
 
-models! {
-    "conventional" => conventional::Conventional,
-    "modified-2dof" => modified_2dof::Modified2Dof,
-    "modified-3dof" => modified_3dof::Modified3Dof,
-    "lab" => lab::Lab,
+/// Expands `callback! { "name" => module::Type, … }` with every shipped model, in listing order:
+/// the registry, written once. `callback` is any macro (a path, e.g. `my_macro` or
+/// `crate::my_macro`) matching `$($name:literal => $module:ident :: $ty:ident),* $(,)?`; outside
+/// this crate the types are `furuta_models::$ty` (`furuta::models::$ty`) and the source files
+/// `models/$module.rs`.
+///
+/// ```
+/// macro_rules! names {
+///     ($($name:literal => $module:ident :: $ty:ident),* $(,)?) => {
+///         [$(($name, stringify!($module), <furuta_models::$ty>::NAME)),*]
+///     };
+/// }
+/// let models = furuta_models::for_each_model!(names);
+/// assert_eq!(models.len(), furuta_models::MODELS.len());
+/// assert_eq!(models[0], ("conventional", "conventional", "Conventional"));
+/// # use furuta_core::Model as _;
+/// ```
+#[macro_export]
+macro_rules! for_each_model {
+    ($($callback:tt)+) => {
+        $($callback)+! {
+            "conventional" => conventional::Conventional,
+            "modified-2dof" => modified_2dof::Modified2Dof,
+            "modified-3dof" => modified_3dof::Modified3Dof,
+            "lab" => lab::Lab,
+        }
+    };
 }
+
+for_each_model!(models);

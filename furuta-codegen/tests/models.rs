@@ -1,30 +1,51 @@
-//! The shipped model files through the whole pipeline, called as a library.
+//! The shipped model files (the registry of `models/lib.rs`) through the whole pipeline, called
+//! as a library.
 
-use std::path::PathBuf;
+mod registry;
+
+use std::collections::BTreeSet;
 use std::time::Instant;
 
-/// The macro input of a model file: its `pendulum! { … }` body after the runtime path.
-fn model_input(file: &str) -> proc_macro2::TokenStream {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../models")
-        .join(file);
-    let src = std::fs::read_to_string(&path).expect("model file");
-    let start = src.find('{').expect("opening brace") + 1;
-    let end = src.rfind('}').expect("closing brace");
-    format!("::furuta_core; {}", &src[start..end])
-        .parse()
-        .expect("tokens")
+/// Every model file beside `models/lib.rs` is in the registry and every registry entry has its
+/// file, so that a new model is listed, tested, fuzzed and benchmarked.
+#[test]
+fn every_model_file_is_registered() {
+    let files: BTreeSet<String> = std::fs::read_dir(registry::models_dir())
+        .expect("the models folder")
+        .map(|e| {
+            e.expect("a folder entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .filter(|f| f.ends_with(".rs") && f != "lib.rs")
+        .collect();
+    let shipped = registry::shipped();
+    let registered: BTreeSet<String> = shipped.iter().map(|m| format!("{}.rs", m.module)).collect();
+    assert_eq!(registered.len(), shipped.len(), "a module registered twice");
+    let names: BTreeSet<&str> = shipped.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names.len(), shipped.len(), "a name registered twice");
+    for f in files.difference(&registered) {
+        panic!("models/{f} is not in the for_each_model! list of models/lib.rs");
+    }
+    for f in registered.difference(&files) {
+        panic!("models/lib.rs registers {f}, which does not exist");
+    }
+    for m in &shipped {
+        let decl = format!("model {}", m.type_name);
+        assert!(
+            m.source().contains(&decl),
+            "models/{}.rs does not declare `{decl}`, the type its registry line names",
+            m.module
+        );
+    }
 }
 
 #[test]
 fn shipped_models_derive_and_emit_valid_rust() {
-    for file in [
-        "conventional.rs",
-        "modified_2dof.rs",
-        "modified_3dof.rs",
-        "lab.rs",
-    ] {
-        let input = model_input(file);
+    for model in registry::shipped() {
+        let file = format!("{}.rs", model.module);
+        let input = model.input();
         let t = Instant::now();
         let d = furuta_codegen::derive(input).expect("the shipped models are valid");
         let ms = t.elapsed().as_secs_f64() * 1e3;

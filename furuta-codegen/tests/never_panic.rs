@@ -3,8 +3,11 @@
 //! Three property tests feed `furuta_codegen::derive` (and, for rejected inputs, `expand`):
 //! random token trees from a vocabulary of DSL tokens; random models that follow the grammar
 //! (so that most reach the checker and some the mechanics); and random token-level mutations
-//! (deletion, duplication, swap, replacement) of the shipped models' sources. Each test prints
+//! (deletion, duplication, swap, replacement) of the shipped models' sources (every model of the
+//! registry in `models/lib.rs`). Each test prints
 //! how many inputs it tried.
+
+mod registry;
 
 use proc_macro2::{Delimiter, Group, TokenStream, TokenTree};
 use proptest::prelude::*;
@@ -517,28 +520,12 @@ fn rebuild(flat: &[Flat]) -> TokenStream {
     stack.pop().unwrap().1
 }
 
-/// The shipped models' DSL, as the macro receives it: `::furuta_core; <model>`.
+/// The shipped models' DSL (every model of the registry), as the macro receives it:
+/// `::furuta_core; <model>`, with and without its doc attributes.
 fn shipped_models() -> Vec<Vec<Flat>> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
     let mut out = Vec::new();
-    for name in [
-        "conventional.rs",
-        "modified_2dof.rs",
-        "modified_3dof.rs",
-        "lab.rs",
-    ] {
-        let src = std::fs::read_to_string(dir.join(name)).expect("model source");
-        let ts: TokenStream = src.parse().expect("model source lexes");
-        // `furuta_core :: pendulum ! { … }`: keep the braces' content.
-        let body = ts
-            .into_iter()
-            .find_map(|t| match t {
-                TokenTree::Group(g) if g.delimiter() == Delimiter::Brace => Some(g.stream()),
-                _ => None,
-            })
-            .expect("a pendulum! invocation");
-        let mut input: TokenStream = "::furuta_core;".parse().unwrap();
-        input.extend(body);
+    for model in registry::shipped() {
+        let input = model.input();
         let mut flat = Vec::new();
         flatten(input.clone(), &mut flat);
         out.push(flat);
