@@ -541,26 +541,46 @@ pub mod ad {
 pub mod states {
     use super::*;
 
-    /// A small linear congruential generator.
-    pub struct Lcg(pub u64);
+    use rand::{RngExt, SeedableRng};
 
-    impl Lcg {
+    /// The seeded generator of the tests and benchmarks: `rand`'s ChaCha8, whose stream is
+    /// reproducible across platforms and versions.
+    pub type Rng = rand::rngs::ChaCha8Rng;
+
+    /// The generator of `seed`.
+    pub fn rng(seed: u64) -> Rng {
+        Rng::seed_from_u64(seed)
+    }
+
+    /// Uniform reals from the generator.
+    pub trait Uniform {
         /// Uniform in `[lo, hi)`.
-        pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64;
+    }
+
+    impl Uniform for Rng {
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.random::<f64>()
         }
     }
 
     /// A random state on the tangent bundle of a chain of `d`-dimensional links
     /// (`|q_k| = 1`, `q_kᵀ q̇_k = 0`).
-    pub fn chain<const NQ: usize>(rng: &mut Lcg, d: usize) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+    pub fn chain<const NQ: usize>(rng: &mut Rng, d: usize) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        tangent::<NQ>(rng, &vec![d; NQ / d])
+    }
+
+    /// A random state on the tangent bundle of links of the ambient dimensions `dims`, in order
+    /// (`|q_k| = 1`, `q_kᵀ q̇_k = 0`).
+    pub fn tangent<const NQ: usize>(
+        rng: &mut Rng,
+        dims: &[usize],
+    ) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        assert_eq!(dims.iter().sum::<usize>(), NQ, "the links fill NQ");
         let mut q = SVector::<f64, NQ>::zeros();
         let mut qd = SVector::<f64, NQ>::zeros();
-        for o in (0..NQ).step_by(d) {
+        let mut o = 0;
+        for &d in dims {
             let mut v: Vec<f64> = (0..d).map(|_| rng.uniform(-1.0, 1.0)).collect();
             let n = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-3);
             v.iter_mut().for_each(|x| *x /= n);
@@ -571,6 +591,7 @@ pub mod states {
                 q[o + k] = v[k];
                 qd[o + k] = w[k];
             }
+            o += d;
         }
         (q, qd)
     }

@@ -14,7 +14,7 @@ mod baselines;
 #[path = "../benches/chains.rs"]
 mod chains;
 
-use baselines::states::{self, Lcg};
+use baselines::states::{self, Rng, Uniform};
 use baselines::{ad, angles, charts, hand};
 use furuta::models::{Conventional, Modified2Dof, Modified3Dof};
 use furuta::nalgebra::{SVector, Vector1};
@@ -31,7 +31,7 @@ fn close<const N: usize>(what: &str, a: &SVector<f64, N>, b: &SVector<f64, N>) {
 const TRIALS: usize = 200;
 
 /// Parameters away from the defaults, so that no coefficient is tested at one value only.
-fn params<M, const NQ: usize, const NU: usize>(rng: &mut Lcg) -> M
+fn params<M, const NQ: usize, const NU: usize>(rng: &mut Rng) -> M
 where
     M: Model<NQ, NU, Scalar = f64> + Default,
 {
@@ -45,7 +45,7 @@ where
 
 #[test]
 fn conventional_baselines_agree_with_generated() {
-    let mut rng = Lcg(1);
+    let mut rng = states::rng(1);
     for _ in 0..TRIALS {
         let p: Conventional = params(&mut rng);
         let x = [rng.uniform(-3.2, 3.2), rng.uniform(-3.2, 3.2)];
@@ -63,7 +63,7 @@ fn conventional_baselines_agree_with_generated() {
 
 #[test]
 fn modified_2dof_baselines_agree_with_generated() {
-    let mut rng = Lcg(2);
+    let mut rng = states::rng(2);
     for _ in 0..TRIALS {
         let p: Modified2Dof = params(&mut rng);
         let x = [rng.uniform(-3.2, 3.2), rng.uniform(-3.2, 3.2)];
@@ -81,7 +81,7 @@ fn modified_2dof_baselines_agree_with_generated() {
 
 #[test]
 fn modified_3dof_baselines_agree_with_generated() {
-    let mut rng = Lcg(3);
+    let mut rng = states::rng(3);
     for _ in 0..TRIALS {
         let p: Modified3Dof = params(&mut rng);
         // Away from the poles of the spherical chart.
@@ -111,7 +111,7 @@ fn hand_reduced_3dof_is_global() {
     // The ω-form and the generated code stay finite and agree at the poles of the angle chart
     // (upright and hanging), where the closed form in angles divides by sin φ.
     let p = Modified3Dof::default();
-    let mut rng = Lcg(4);
+    let mut rng = states::rng(4);
     for z in [1.0, -1.0] {
         let th: f64 = rng.uniform(-3.0, 3.0);
         let q = SVector::<f64, 5>::new(th.cos(), th.sin(), 0.0, 0.0, z);
@@ -134,7 +134,7 @@ fn hand_reduced_3dof_is_global() {
 
 #[test]
 fn chains_agree_with_automatic_differentiation() {
-    let mut rng = Lcg(5);
+    let mut rng = states::rng(5);
     macro_rules! check {
         ($m:ident, $n:literal, $ty:ident, $nq:literal, $n2:literal) => {{
             let model = chains::$ty::default();
@@ -235,7 +235,7 @@ impl ad::Mechanism<5, 2> for Anisotropic {
 fn anisotropic_sphere_block_agrees_with_automatic_differentiation() {
     // The regularisation of the S² block (λ q qᵀ, λ = tr(m22)/3) must not change q̈ when m22 is
     // not a multiple of the identity.
-    let mut rng = Lcg(6);
+    let mut rng = states::rng(6);
     for _ in 0..TRIALS {
         let p: Anisotropic = params(&mut rng);
         let (th, w) = (rng.uniform(-3.2, 3.2), rng.uniform(-3.0, 3.0));

@@ -283,21 +283,21 @@ fn a_closed_stdout_is_not_a_panic() {
 // ----------------------------------------------------------------------------------------------
 // eval
 
-/// A small deterministic generator (64-bit LCG), enough for test states.
-struct Lcg(u64);
+/// The seeded generator of the tests and benchmarks (`rand`'s ChaCha8), drawing uniform reals.
+struct Rng(rand::rngs::ChaCha8Rng);
 
-impl Lcg {
+impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand::SeedableRng::seed_from_u64(seed))
+    }
+
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+        lo + (hi - lo) * rand::RngExt::random::<f64>(&mut self.0)
     }
 }
 
 /// A random point of the chain's manifold and a random tangent velocity, ambient, link by link.
-fn random_state(rng: &mut Lcg, manifolds: &[furuta::Manifold]) -> (Vec<f64>, Vec<f64>) {
+fn random_state(rng: &mut Rng, manifolds: &[furuta::Manifold]) -> (Vec<f64>, Vec<f64>) {
     let (mut q, mut qd) = (Vec::new(), Vec::new());
     for m in manifolds {
         match m {
@@ -346,7 +346,7 @@ fn check_eval<M, const NQ: usize, const NU: usize>(name: &str, seed: u64)
 where
     M: Model<NQ, NU, Scalar = f64> + Default,
 {
-    let mut rng = Lcg(seed);
+    let mut rng = Rng::new(seed);
     let mut lines = String::new();
     let mut expected = Vec::new();
     for k in 0..25 {

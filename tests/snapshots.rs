@@ -2,28 +2,28 @@
 //!
 //! Each snapshot was checked against the paper (with the errata of docs/errata.md) before it
 //! was accepted; a change to the derivation or the emitter shows up here as a diff to review.
-
-use furuta::models::{Conventional, Lab, Modified2Dof, Modified3Dof};
+//! The models are those of the registry (`furuta::models::for_each_model!`), so a new model
+//! file gets its snapshots (to review and accept) with no edit here.
 
 macro_rules! model_snapshots {
-    ($($test:ident => $ty:ty),* $(,)?) => {
+    ($($name:literal => $test:ident :: $ty:ident),* $(,)?) => {
         $(
             mod $test {
-                use super::*;
+                type Model = furuta::models::$ty<f64>;
 
                 #[test]
                 fn derived_text() {
-                    insta::assert_snapshot!(<$ty>::DERIVED_TEXT);
+                    insta::assert_snapshot!(<Model>::DERIVED_TEXT);
                 }
 
                 #[test]
                 fn derived_latex() {
-                    insta::assert_snapshot!(<$ty>::DERIVED_LATEX);
+                    insta::assert_snapshot!(<Model>::DERIVED_LATEX);
                 }
 
                 #[test]
                 fn generated_rust() {
-                    let src = <$ty>::GENERATED_RUST;
+                    let src = <Model>::GENERATED_RUST;
                     // The generated source is valid Rust and straight-line: no loops, no
                     // allocation, no trigonometry.
                     for banned in ["for ", "while ", "loop {", "Vec<", "vec!", "Box<", ".sin()", ".cos()", "atan", ".sqrt()"] {
@@ -36,9 +36,4 @@ macro_rules! model_snapshots {
     };
 }
 
-model_snapshots! {
-    conventional => Conventional<f64>,
-    modified_2dof => Modified2Dof<f64>,
-    modified_3dof => Modified3Dof<f64>,
-    lab => Lab<f64>,
-}
+furuta::models::for_each_model!(model_snapshots);

@@ -6,21 +6,20 @@
 pub mod lab;
 
 use furuta::nalgebra::{SVector, Vector2, Vector3};
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 
-/// xorshift64*: deterministic, dependency-free.
-pub struct Rng(u64);
+/// The seeded generator of the tests and benchmarks (`rand`'s ChaCha8, reproducible across
+/// platforms), with samplers of states on the manifold.
+pub struct Rng(ChaCha8Rng);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+        Rng(ChaCha8Rng::seed_from_u64(seed))
     }
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (x >> 11) as f64 / (1u64 << 53) as f64
+        self.0.random::<f64>()
     }
     /// Uniform in [a, b).
     pub fn range(&mut self, a: f64, b: f64) -> f64 {
