@@ -2,16 +2,19 @@
 //!
 //! One run (`cargo bench --bench dynamics`) measures, with criterion:
 //!
-//! 1. the forward dynamics of each paper model as generated, against the hand-reduced global
+//! 1. the forward dynamics and its Jacobians of every model of the registry
+//!    (`furuta::models::MODELS`, so a new model file is measured with no edit here), at a
+//!    seeded random tangent state;
+//! 2. the forward dynamics of each paper model as generated, against the hand-reduced global
 //!    equations, the angle-coordinate closed form and the run-time automatic-differentiation
 //!    route of `baselines.rs` (all checked equal in `tests/bench_baselines.rs`);
-//! 2. the generated Jacobians of the forward dynamics of each paper model, against one
+//! 3. the generated Jacobians of the forward dynamics of each paper model, against one
 //!    `forward_dynamics` and forward-mode num-dual through `forward_dynamics` (`jacobians.rs`);
-//! 3. the forward dynamics of the chains (S¹)ⁿ and (S²)ⁿ, n = 1…8, of `chains.rs`;
+//! 4. the forward dynamics of the chains (S¹)ⁿ and (S²)ⁿ, n = 1…8, of `chains.rs`;
 //!
-//! then times the expansion (`furuta_codegen::derive` and `expand`) of every model (median over
-//! repetitions), prints the tables of `BENCHMARKS.md` (medians, ratios against the generated
-//! code, operation counts) and draws `docs/scaling.svg`.
+//! then times the expansion (`furuta_codegen::derive` and `expand`) of every registered model
+//! (median over repetitions), prints the tables of `BENCHMARKS.md` (medians, ratios against the
+//! generated code, operation counts) and draws `docs/scaling.svg`.
 //!
 //! Criterion's usual arguments work (`cargo bench --bench dynamics -- fd_conventional`); the
 //! tables then show only what was measured in this or an earlier run.
@@ -22,9 +25,9 @@ mod jacobians;
 
 use baselines::{ad, angles, charts, hand, states};
 use criterion::Criterion;
-use furuta::models::{Conventional, Modified2Dof, Modified3Dof};
+use furuta::models::{Conventional, Modified2Dof, Modified3Dof, Visitor};
 use furuta::nalgebra::{SVector, Vector1};
-use furuta::OpCount;
+use furuta::{Model, OpCount};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -34,6 +37,8 @@ const ANGLES_2: ([f64; 2], [f64; 2]) = ([0.7, 0.4], [1.3, -0.8]);
 /// The same for the S¹ × S² model: `(θ, φ, ψ)` and rates.
 const ANGLES_3: ([f64; 3], [f64; 3]) = ([0.7, 0.9, -0.4], [1.3, -0.8, 0.6]);
 const TORQUE: f64 = 0.2;
+/// The seed of the random states of the registered models.
+const SEED: u64 = 7;
 
 fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -46,108 +51,50 @@ fn criterion_dir() -> PathBuf {
         .join("criterion")
 }
 
-fn paper_models(c: &mut Criterion) {
-    let u = Vector1::new(TORQUE);
-    let (x, xd) = ANGLES_2;
-    let zero = [0.0; 2];
+// ----- every registered model -----------------------------------------------------------------
+
+/// The criterion group of a registered model.
+fn model_group(name: &str) -> String {
+    format!("model_{}", name.replace('-', "_"))
+}
+
+/// A seeded random tangent state of a model, and the input `TORQUE` on every input.
+#[allow(clippy::type_complexity)]
+fn random_state<M, const NQ: usize, const NU: usize>(
+    rng: &mut states::Rng,
+) -> (SVector<f64, NQ>, SVector<f64, NQ>, SVector<f64, NU>)
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    let dims: Vec<usize> = M::MANIFOLDS.iter().map(|m| m.ambient()).collect();
+    let (q, qd) = states::tangent::<NQ>(rng, &dims);
+    (q, qd, SVector::from_element(TORQUE))
+}
+
+/// Times `forward_dynamics` and `forward_dynamics_jacobians` of the model it visits.
+struct Measure<'a> {
+    c: &'a mut Criterion,
+    rng: &'a mut states::Rng,
+}
+
+impl Visitor for Measure<'_> {
+    type Output = ();
+
+    fn visit<M, const NQ: usize, const NU: usize>(self, name: &'static str, p: M)
+    where
+        M: Model<NQ, NU, Scalar = f64>,
     {
-        let p = Conventional::default();
-        let (q, qd, _) = charts::s1s1(&x, &xd, &zero);
-        let mut g = c.benchmark_group("fd_conventional");
-        g.bench_function("generated", |b| {
+        let (q, qd, u) = random_state::<M, NQ, NU>(self.rng);
+        let mut g = self.c.benchmark_group(model_group(name));
+        g.bench_function("forward_dynamics", |b| {
             b.iter(|| black_box(&p).forward_dynamics(black_box(&q), black_box(&qd), black_box(&u)))
         });
-        g.bench_function("hand", |b| {
+        g.bench_function("jacobians", |b| {
             b.iter(|| {
-                hand::conventional(black_box(&p), black_box(&q), black_box(&qd), black_box(&u))
-            })
-        });
-        g.bench_function("angles", |b| {
-            b.iter(|| {
-                angles::conventional(
-                    black_box(&p),
-                    black_box(&x),
-                    black_box(&xd),
-                    black_box(TORQUE),
-                )
-            })
-        });
-        g.bench_function("ad", |b| {
-            b.iter(|| {
-                ad::forward_dynamics::<_, 4, 8, 2>(
-                    black_box(&p),
+                black_box(&p).forward_dynamics_jacobians(
                     black_box(&q),
                     black_box(&qd),
-                    black_box(u.as_slice()),
-                )
-            })
-        });
-        g.finish();
-    }
-    {
-        let p = Modified2Dof::default();
-        let (q, qd, _) = charts::s1s1(&x, &xd, &zero);
-        let mut g = c.benchmark_group("fd_modified_2dof");
-        g.bench_function("generated", |b| {
-            b.iter(|| black_box(&p).forward_dynamics(black_box(&q), black_box(&qd), black_box(&u)))
-        });
-        g.bench_function("hand", |b| {
-            b.iter(|| {
-                hand::modified_2dof(black_box(&p), black_box(&q), black_box(&qd), black_box(&u))
-            })
-        });
-        g.bench_function("angles", |b| {
-            b.iter(|| {
-                angles::modified_2dof(
-                    black_box(&p),
-                    black_box(&x),
-                    black_box(&xd),
-                    black_box(TORQUE),
-                )
-            })
-        });
-        g.bench_function("ad", |b| {
-            b.iter(|| {
-                ad::forward_dynamics::<_, 4, 8, 2>(
-                    black_box(&p),
-                    black_box(&q),
-                    black_box(&qd),
-                    black_box(u.as_slice()),
-                )
-            })
-        });
-        g.finish();
-    }
-    {
-        let (x, xd) = ANGLES_3;
-        let p = Modified3Dof::default();
-        let (q, qd, _) = charts::s1s2(&x, &xd, &[0.0; 3]);
-        let mut g = c.benchmark_group("fd_modified_3dof");
-        g.bench_function("generated", |b| {
-            b.iter(|| black_box(&p).forward_dynamics(black_box(&q), black_box(&qd), black_box(&u)))
-        });
-        g.bench_function("hand", |b| {
-            b.iter(|| {
-                hand::modified_3dof(black_box(&p), black_box(&q), black_box(&qd), black_box(&u))
-            })
-        });
-        g.bench_function("angles", |b| {
-            b.iter(|| {
-                angles::modified_3dof(
-                    black_box(&p),
-                    black_box(&x),
-                    black_box(&xd),
-                    black_box(TORQUE),
-                )
-            })
-        });
-        g.bench_function("ad", |b| {
-            b.iter(|| {
-                ad::forward_dynamics::<_, 5, 10, 2>(
-                    black_box(&p),
-                    black_box(&q),
-                    black_box(&qd),
-                    black_box(u.as_slice()),
+                    black_box(&u),
                 )
             })
         });
@@ -155,91 +102,210 @@ fn paper_models(c: &mut Criterion) {
     }
 }
 
-type JacCase<M, const NQ: usize, const NU: usize, const N: usize> = jacobians::Case<
-    M,
-    <M as Retype>::With<num_dual::DualSVec64<N>>,
-    <M as Retype>::With<num_dual::Dual64>,
-    NQ,
-    NU,
->;
-
-/// The paper model types in another scalar.
-trait Retype {
-    type With<T>;
-}
-impl Retype for Conventional {
-    type With<T> = Conventional<T>;
-}
-impl Retype for Modified2Dof {
-    type With<T> = Modified2Dof<T>;
-}
-impl Retype for Modified3Dof {
-    type With<T> = Modified3Dof<T>;
+fn registered_models(c: &mut Criterion) {
+    let mut rng = states::rng(SEED);
+    for e in furuta::models::MODELS {
+        furuta::models::visit(
+            e.name,
+            Measure {
+                c: &mut *c,
+                rng: &mut rng,
+            },
+        );
+    }
 }
 
-/// The paper models at the states of `paper_models`, for the Jacobian benchmarks.
-fn jacobian_cases() -> (
-    JacCase<Conventional, 4, 1, 9>,
-    JacCase<Modified2Dof, 4, 1, 9>,
-    JacCase<Modified3Dof, 5, 1, 11>,
-) {
-    use num_dual::{Dual64, DualSVec64};
-    let u = Vector1::new(TORQUE);
-    let (x, xd) = ANGLES_2;
-    let (q, qd, _) = charts::s1s1(&x, &xd, &[0.0; 2]);
-    let (x3, xd3) = ANGLES_3;
-    let (q3, qd3, _) = charts::s1s2(&x3, &xd3, &[0.0; 3]);
-    macro_rules! case {
-        ($name:literal, $group:literal, $ty:ident, $nq:literal, $n:literal, $q:expr, $qd:expr) => {{
-            let p = $ty::default();
-            jacobians::Case {
-                name: $name,
-                group: $group,
-                pv: jacobians::convert::<_, _, $nq, 1>(&p, DualSVec64::<$n>::from_re),
-                pd: jacobians::convert::<_, _, $nq, 1>(&p, Dual64::from_re),
-                p,
-                q: $q,
-                qd: $qd,
-                u,
+/// The operation counts of the generated methods of the model it visits.
+struct Ops;
+
+impl Visitor for Ops {
+    type Output = &'static [(&'static str, OpCount)];
+
+    fn visit<M, const NQ: usize, const NU: usize>(self, _: &'static str, _: M) -> Self::Output
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        M::OPS
+    }
+}
+
+/// The operation counts of the registered model `name`.
+fn ops(name: &str) -> &'static [(&'static str, OpCount)] {
+    furuta::models::visit(name, Ops).unwrap_or_default()
+}
+
+fn report_registered() {
+    println!("\n## Every registered model\n");
+    println!("Criterion medians, ns per call [95 % confidence interval], at a seeded random tangent state; the expansion (`furuta_codegen::derive`, everything the tools get including the pretty-printed source, and `furuta_codegen::expand`, what the macro does) as the median over repetitions, in ms (target < 20 ms).\n");
+    println!("| model | manifold | forward_dynamics | jacobians | jac / fd | forward_dynamics ops (+ × ÷) | jacobian ops | derive ms | expand ms |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for e in furuta::models::MODELS {
+        let group = model_group(e.name);
+        let f = median(&group, "forward_dynamics");
+        let j = median(&group, "jacobians");
+        let o = ops(e.name);
+        let path = workspace().join("models").join(e.file);
+        let source = std::fs::read_to_string(&path)
+            .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+        let times: Vec<(Duration, Duration)> =
+            invocations(&source).iter().map(|s| expansion(s)).collect();
+        let (d, x) = times.first().copied().unwrap_or_default();
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} |",
+            e.name,
+            e.manifold,
+            fmt_ns(f),
+            fmt_ns(j),
+            fmt_ratio(j, f),
+            fmt_ops(ops_of(o, "forward_dynamics")),
+            ops_of(o, "forward_dynamics_jacobians").total(),
+            ms(d),
+            ms(x)
+        );
+    }
+
+    println!("\n### Operation counts of the generated methods\n");
+    let names: Vec<&str> = furuta::models::MODELS.iter().map(|e| e.name).collect();
+    println!("| method | {} |", names.join(" | "));
+    println!("|---{}|", "|---".repeat(names.len()));
+    let mut methods: Vec<&str> = Vec::new();
+    for name in &names {
+        for (m, _) in ops(name) {
+            if !methods.contains(m) {
+                methods.push(m);
             }
+        }
+    }
+    for method in methods {
+        let cells: Vec<String> = names
+            .iter()
+            .map(|n| match ops(n).iter().find(|(m, _)| *m == method) {
+                Some((_, o)) => fmt_ops(*o),
+                None => "—".into(),
+            })
+            .collect();
+        println!("| {method} | {} |", cells.join(" | "));
+    }
+}
+
+// ----- the paper models against their baselines -----------------------------------------------
+
+/// The paper models, which have hand-reduced and angle-coordinate baselines in `baselines.rs`,
+/// listed once: `callback!(name, module, Type, chart, angles, NQ, 2 NQ, 2 NQ + NU)` for each
+/// (`module` names the baselines and the criterion groups `fd_module` and `jac_module`).
+macro_rules! for_each_paper_model {
+    ($callback:ident) => {
+        $callback!(
+            "conventional",
+            conventional,
+            Conventional,
+            s1s1,
+            ANGLES_2,
+            4,
+            8,
+            9
+        );
+        $callback!(
+            "modified-2dof",
+            modified_2dof,
+            Modified2Dof,
+            s1s1,
+            ANGLES_2,
+            4,
+            8,
+            9
+        );
+        $callback!(
+            "modified-3dof",
+            modified_3dof,
+            Modified3Dof,
+            s1s2,
+            ANGLES_3,
+            5,
+            10,
+            11
+        );
+    };
+}
+
+/// A paper model with its default parameters at its angle state: `(p, x, ẋ, q, q̇, u)`.
+macro_rules! paper_state {
+    ($ty:ident, $chart:ident, $angles:ident) => {{
+        let (x, xd) = $angles;
+        let (q, qd, _) = charts::$chart(&x, &xd, &x.map(|_| 0.0));
+        ($ty::default(), x, xd, q, qd, Vector1::new(TORQUE))
+    }};
+}
+
+fn paper_models(c: &mut Criterion) {
+    macro_rules! bench {
+        ($name:literal, $module:ident, $ty:ident, $chart:ident, $angles:ident, $nq:literal, $n2:literal, $nj:literal) => {{
+            let (p, x, xd, q, qd, u) = paper_state!($ty, $chart, $angles);
+            let mut g = c.benchmark_group(concat!("fd_", stringify!($module)));
+            g.bench_function("generated", |b| {
+                b.iter(|| {
+                    black_box(&p).forward_dynamics(black_box(&q), black_box(&qd), black_box(&u))
+                })
+            });
+            g.bench_function("hand", |b| {
+                b.iter(|| {
+                    hand::$module(black_box(&p), black_box(&q), black_box(&qd), black_box(&u))
+                })
+            });
+            g.bench_function("angles", |b| {
+                b.iter(|| {
+                    angles::$module(
+                        black_box(&p),
+                        black_box(&x),
+                        black_box(&xd),
+                        black_box(TORQUE),
+                    )
+                })
+            });
+            g.bench_function("ad", |b| {
+                b.iter(|| {
+                    ad::forward_dynamics::<_, $nq, $n2, 2>(
+                        black_box(&p),
+                        black_box(&q),
+                        black_box(&qd),
+                        black_box(u.as_slice()),
+                    )
+                })
+            });
+            g.finish();
         }};
     }
-    (
-        case!(
-            "conventional",
-            "jac_conventional",
-            Conventional,
-            4,
-            9,
+    for_each_paper_model!(bench);
+}
+
+/// A paper model at its angle state in `f64` and both dual types, for the Jacobian benchmarks.
+macro_rules! jacobian_case {
+    ($name:literal, $module:ident, $ty:ident, $chart:ident, $angles:ident, $nq:literal, $nj:literal) => {{
+        use num_dual::{Dual64, DualSVec64};
+        let (p, _, _, q, qd, u) = paper_state!($ty, $chart, $angles);
+        jacobians::Case {
+            name: $name,
+            group: concat!("jac_", stringify!($module)),
+            pv: jacobians::convert::<_, $ty<DualSVec64<$nj>>, $nq, 1>(
+                &p,
+                DualSVec64::<$nj>::from_re,
+            ),
+            pd: jacobians::convert::<_, $ty<Dual64>, $nq, 1>(&p, Dual64::from_re),
+            p,
             q,
-            qd
-        ),
-        case!(
-            "modified-2dof",
-            "jac_modified_2dof",
-            Modified2Dof,
-            4,
-            9,
-            q,
-            qd
-        ),
-        case!(
-            "modified-3dof",
-            "jac_modified_3dof",
-            Modified3Dof,
-            5,
-            11,
-            q3,
-            qd3
-        ),
-    )
+            qd,
+            u,
+        }
+    }};
 }
 
 fn jacobian_models(c: &mut Criterion) {
-    let (a, b, d) = jacobian_cases();
-    a.bench::<9>(c);
-    b.bench::<9>(c);
-    d.bench::<11>(c);
+    macro_rules! bench {
+        ($name:literal, $module:ident, $ty:ident, $chart:ident, $angles:ident, $nq:literal, $n2:literal, $nj:literal) => {
+            jacobian_case!($name, $module, $ty, $chart, $angles, $nq, $nj).bench::<$nj>(c);
+        };
+    }
+    for_each_paper_model!(bench);
 }
 
 fn report_jacobians() {
@@ -247,23 +313,17 @@ fn report_jacobians() {
     println!("`forward_dynamics_jacobians` (all of `∂q̈/∂q`, `∂q̈/∂q̇`, `∂q̈/∂u` and `q̈`) against one `forward_dynamics` and against forward-mode num-dual through `forward_dynamics`: one evaluation in `DualSVec64<2 NQ + NU>` (all directions at once) and `2 NQ + NU` evaluations in `Dual64`. Criterion medians, ns per call [95 % confidence interval].\n");
     println!("| model | forward_dynamics | jacobians | dual vector | dual columns | jac / fd | dual vector / jac | dual columns / jac | jacobian ops (+ × ÷) |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    let rows: [(&str, &str, OpCount); 3] = [
-        (
-            "conventional",
-            "jac_conventional",
-            ops_of(Conventional::<f64>::OPS, "forward_dynamics_jacobians"),
-        ),
-        (
-            "modified-2dof",
-            "jac_modified_2dof",
-            ops_of(Modified2Dof::<f64>::OPS, "forward_dynamics_jacobians"),
-        ),
-        (
-            "modified-3dof",
-            "jac_modified_3dof",
-            ops_of(Modified3Dof::<f64>::OPS, "forward_dynamics_jacobians"),
-        ),
-    ];
+    let mut rows: Vec<(&str, &str, OpCount)> = Vec::new();
+    macro_rules! row {
+        ($name:literal, $module:ident, $ty:ident, $($rest:tt)*) => {
+            rows.push((
+                $name,
+                concat!("jac_", stringify!($module)),
+                ops_of($ty::<f64>::OPS, "forward_dynamics_jacobians"),
+            ));
+        };
+    }
+    for_each_paper_model!(row);
     for (name, group, ops) in rows {
         let f = median(group, "forward_dynamics");
         let j = median(group, "jacobians");
@@ -284,23 +344,23 @@ fn report_jacobians() {
     println!("\nInterleaved batches (400 rounds; medians of ns per call, and medians over rounds of the per-round ratio):\n");
     println!("| model | forward_dynamics ns | jacobians ns | dual vector ns | dual columns ns | jac / fd | dual vector / jac | dual columns / jac |");
     println!("|---|---|---|---|---|---|---|---|");
-    let (a, b, d) = jacobian_cases();
     let rounds = 400;
     let mut results = Vec::new();
-    for (name, r) in [
-        ("conventional", a.interleaved::<9>(rounds)),
-        ("modified-2dof", b.interleaved::<9>(rounds)),
-        ("modified-3dof", d.interleaved::<11>(rounds)),
-    ] {
-        // The Jacobians are the base of the per-round ratios (the median of reciprocals is the
-        // reciprocal of the median).
-        let (jac, vec, col) = (1.0 / r[1].1, r[2].1, r[3].1);
-        println!(
-            "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {jac:.2} | {vec:.1} | {col:.1} |",
-            r[1].0, r[0].0, r[2].0, r[3].0
-        );
-        results.push((name, jac, vec.min(col)));
+    macro_rules! interleave {
+        ($name:literal, $module:ident, $ty:ident, $chart:ident, $angles:ident, $nq:literal, $n2:literal, $nj:literal) => {{
+            let r = jacobian_case!($name, $module, $ty, $chart, $angles, $nq, $nj)
+                .interleaved::<$nj>(rounds);
+            // The Jacobians are the base of the per-round ratios (the median of reciprocals is
+            // the reciprocal of the median).
+            let (jac, vec, col) = (1.0 / r[1].1, r[2].1, r[3].1);
+            println!(
+                "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {jac:.2} | {vec:.1} | {col:.1} |",
+                $name, r[1].0, r[0].0, r[2].0, r[3].0
+            );
+            results.push(($name, jac, vec.min(col)));
+        }};
     }
+    for_each_paper_model!(interleave);
     println!();
     for (name, jac, dual) in results {
         println!(
@@ -312,7 +372,7 @@ fn report_jacobians() {
 }
 
 fn chain_models(c: &mut Criterion) {
-    let mut rng = states::Lcg(7);
+    let mut rng = states::rng(SEED);
     macro_rules! bench {
         ($m:ident, $n:literal, $ty:ident, $nq:literal, $n2:literal) => {{
             let model = chains::$ty::default();
@@ -487,9 +547,6 @@ fn report_interleaved() {
     println!("Each of 400 rounds times a batch of every implementation in turn; medians of ns per call, and medians over rounds of the per-round ratio to the generated code (robust to load changing during the run).\n");
     println!("| model | generated ns | hand ns | angles ns | AD + LU ns | gen / hand | gen / angles | AD / gen |");
     println!("|---|---|---|---|---|---|---|---|");
-    let u = Vector1::new(TORQUE);
-    let (x, xd) = ANGLES_2;
-    let zero = [0.0; 2];
     let rounds = 400;
     let row = |name: &str, r: &[(f64, f64)]| {
         println!(
@@ -503,130 +560,49 @@ fn report_interleaved() {
             r[3].1
         );
     };
-    {
-        let p = Conventional::default();
-        let (q, qd, _) = charts::s1s1(&x, &xd, &zero);
-        let r = interleaved(
-            &mut [
-                ("generated", &mut || {
-                    black_box(black_box(&p).forward_dynamics(
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("hand", &mut || {
-                    black_box(hand::conventional(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("angles", &mut || {
-                    black_box(angles::conventional(
-                        black_box(&p),
-                        black_box(&x),
-                        black_box(&xd),
-                        black_box(TORQUE),
-                    ));
-                }),
-                ("ad", &mut || {
-                    black_box(ad::forward_dynamics::<_, 4, 8, 2>(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(u.as_slice()),
-                    ));
-                }),
-            ],
-            rounds,
-        );
-        row("conventional", &r);
+    macro_rules! measure {
+        ($name:literal, $module:ident, $ty:ident, $chart:ident, $angles:ident, $nq:literal, $n2:literal, $nj:literal) => {{
+            let (p, x, xd, q, qd, u) = paper_state!($ty, $chart, $angles);
+            let r = interleaved(
+                &mut [
+                    ("generated", &mut || {
+                        black_box(black_box(&p).forward_dynamics(
+                            black_box(&q),
+                            black_box(&qd),
+                            black_box(&u),
+                        ));
+                    }),
+                    ("hand", &mut || {
+                        black_box(hand::$module(
+                            black_box(&p),
+                            black_box(&q),
+                            black_box(&qd),
+                            black_box(&u),
+                        ));
+                    }),
+                    ("angles", &mut || {
+                        black_box(angles::$module(
+                            black_box(&p),
+                            black_box(&x),
+                            black_box(&xd),
+                            black_box(TORQUE),
+                        ));
+                    }),
+                    ("ad", &mut || {
+                        black_box(ad::forward_dynamics::<_, $nq, $n2, 2>(
+                            black_box(&p),
+                            black_box(&q),
+                            black_box(&qd),
+                            black_box(u.as_slice()),
+                        ));
+                    }),
+                ],
+                rounds,
+            );
+            row($name, &r);
+        }};
     }
-    {
-        let p = Modified2Dof::default();
-        let (q, qd, _) = charts::s1s1(&x, &xd, &zero);
-        let r = interleaved(
-            &mut [
-                ("generated", &mut || {
-                    black_box(black_box(&p).forward_dynamics(
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("hand", &mut || {
-                    black_box(hand::modified_2dof(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("angles", &mut || {
-                    black_box(angles::modified_2dof(
-                        black_box(&p),
-                        black_box(&x),
-                        black_box(&xd),
-                        black_box(TORQUE),
-                    ));
-                }),
-                ("ad", &mut || {
-                    black_box(ad::forward_dynamics::<_, 4, 8, 2>(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(u.as_slice()),
-                    ));
-                }),
-            ],
-            rounds,
-        );
-        row("modified-2dof", &r);
-    }
-    {
-        let (x, xd) = ANGLES_3;
-        let p = Modified3Dof::default();
-        let (q, qd, _) = charts::s1s2(&x, &xd, &[0.0; 3]);
-        let r = interleaved(
-            &mut [
-                ("generated", &mut || {
-                    black_box(black_box(&p).forward_dynamics(
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("hand", &mut || {
-                    black_box(hand::modified_3dof(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&u),
-                    ));
-                }),
-                ("angles", &mut || {
-                    black_box(angles::modified_3dof(
-                        black_box(&p),
-                        black_box(&x),
-                        black_box(&xd),
-                        black_box(TORQUE),
-                    ));
-                }),
-                ("ad", &mut || {
-                    black_box(ad::forward_dynamics::<_, 5, 10, 2>(
-                        black_box(&p),
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(u.as_slice()),
-                    ));
-                }),
-            ],
-            rounds,
-        );
-        row("modified-3dof", &r);
-    }
+    for_each_paper_model!(measure);
 }
 
 fn report_paper() {
@@ -634,23 +610,17 @@ fn report_paper() {
     println!("Median ns per call [95 % confidence interval of the median]; ratios of median times: generated / hand-reduced and generated / angles (the targets are ≤ 1.15 and ≤ 0.5), AD / generated.\n");
     println!("| model | generated | hand-reduced | angles | AD + LU | gen / hand | gen / angles | AD / gen | generated ops (+ × ÷) |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    let rows: [(&str, &str, OpCount); 3] = [
-        (
-            "conventional",
-            "fd_conventional",
-            ops_of(Conventional::<f64>::OPS, "forward_dynamics"),
-        ),
-        (
-            "modified-2dof",
-            "fd_modified_2dof",
-            ops_of(Modified2Dof::<f64>::OPS, "forward_dynamics"),
-        ),
-        (
-            "modified-3dof",
-            "fd_modified_3dof",
-            ops_of(Modified3Dof::<f64>::OPS, "forward_dynamics"),
-        ),
-    ];
+    let mut rows: Vec<(&str, &str, OpCount)> = Vec::new();
+    macro_rules! row {
+        ($name:literal, $module:ident, $ty:ident, $($rest:tt)*) => {
+            rows.push((
+                $name,
+                concat!("fd_", stringify!($module)),
+                ops_of($ty::<f64>::OPS, "forward_dynamics"),
+            ));
+        };
+    }
+    for_each_paper_model!(row);
     for (name, group, ops) in rows {
         let g = median(group, "generated");
         let h = median(group, "hand");
@@ -683,34 +653,6 @@ fn report_paper() {
     }
 
     report_interleaved();
-
-    println!("\n### Operation counts of the generated methods\n");
-    println!("| method | conventional | modified-2dof | modified-3dof |");
-    println!("|---|---|---|---|");
-    for (method, _) in Conventional::<f64>::OPS {
-        println!(
-            "| {method} | {} | {} | {} |",
-            fmt_ops(ops_of(Conventional::<f64>::OPS, method)),
-            fmt_ops(ops_of(Modified2Dof::<f64>::OPS, method)),
-            fmt_ops(ops_of(Modified3Dof::<f64>::OPS, method)),
-        );
-    }
-
-    println!("\n## Expansion of the paper models\n");
-    println!("Median over repetitions of `furuta_codegen::derive` (everything the tools get, including the pretty-printed source) and `furuta_codegen::expand` (what the macro does), in ms; target < 20 ms.\n");
-    println!("| model | derive ms | expand ms |");
-    println!("|---|---|---|");
-    let files = [
-        ("conventional", include_str!("../models/conventional.rs")),
-        ("modified-2dof", include_str!("../models/modified_2dof.rs")),
-        ("modified-3dof", include_str!("../models/modified_3dof.rs")),
-    ];
-    for (name, file) in files {
-        for src in invocations(file) {
-            let (d, e) = expansion(&src);
-            println!("| {name} | {:.2} | {:.2} |", ms(d), ms(e));
-        }
-    }
 }
 
 /// One row of the scaling table.
@@ -900,6 +842,7 @@ fn main() {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .configure_from_args();
+    registered_models(&mut c);
     paper_models(&mut c);
     jacobian_models(&mut c);
     chain_models(&mut c);
@@ -907,6 +850,7 @@ fn main() {
     if quick {
         return;
     }
+    report_registered();
     report_paper();
     report_jacobians();
     let rows = report_chains();

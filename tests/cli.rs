@@ -89,8 +89,11 @@ fn list_prints_one_line_per_model_with_dof_matching_the_manifold() {
         assert!(!fields[3].trim().is_empty(), "{line:?}");
         names.push(fields[0]);
     }
+    // One line per model of the registry, in its order.
+    let registry: Vec<&str> = furuta::models::MODELS.iter().map(|e| e.name).collect();
+    assert_eq!(names, registry);
     assert_eq!(
-        names,
+        &names[..4],
         ["conventional", "modified-2dof", "modified-3dof", "lab"]
     );
     assert!(lines[2].contains("S1xS2"));

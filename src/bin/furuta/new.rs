@@ -96,7 +96,7 @@ fn skeleton(name: &str, type_name: &str, links: &[Kind]) -> String {
     let mut s = String::new();
     s += "// A furuta model file. Check it with `furuta check FILE.rs`, see its equations with\n";
     s += "// `furuta show FILE.rs`; to ship it, put it beside models/conventional.rs and add a line\n";
-    s += "// to the `models!` list in models/lib.rs.\n";
+    s += "// to the `for_each_model!` list in models/lib.rs.\n";
     s += "furuta_core::pendulum! {\n";
     s += &format!(
         "    /// The {name} pendulum: a chain of {n} link{} on {} (describe it here; the first\n",
