@@ -25,12 +25,16 @@ fn every_model_file_is_registered() {
     assert_eq!(registered.len(), shipped.len(), "a module registered twice");
     let names: BTreeSet<&str> = shipped.iter().map(|m| m.name.as_str()).collect();
     assert_eq!(names.len(), shipped.len(), "a name registered twice");
-    for f in files.difference(&registered) {
-        panic!("models/{f} is not in the for_each_model! list of models/lib.rs");
-    }
-    for f in registered.difference(&files) {
-        panic!("models/lib.rs registers {f}, which does not exist");
-    }
+    let unregistered: Vec<&String> = files.difference(&registered).collect();
+    assert!(
+        unregistered.is_empty(),
+        "not in the for_each_model! list of models/lib.rs: {unregistered:?}"
+    );
+    let missing: Vec<&String> = registered.difference(&files).collect();
+    assert!(
+        missing.is_empty(),
+        "registered in models/lib.rs, but no such file: {missing:?}"
+    );
     for m in &shipped {
         let decl = format!("model {}", m.type_name);
         assert!(
