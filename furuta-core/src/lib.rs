@@ -25,15 +25,29 @@
 //! assert!((qdd - Vector2::new(0.0, -9.81 / 0.5)).norm() < 1e-12);
 //! ```
 
+//!
+//! # Features
+//!
+//! - `std` (default): the integrators ([`integrate`]), the analyses and controllers
+//!   ([`analysis`], [`control`]), [`Model::mass_positions`] and the checks of values given as
+//!   text ([`state::given`]). Without it the crate is `#![no_std]`: the [`Model`] trait, the state
+//!   types and their checks, and the code [`pendulum!`] generates, in any scalar type (`f32` on a
+//!   microcontroller); see `docs/no-std.md`.
+
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+#[cfg(feature = "std")]
 pub mod analysis;
+#[cfg(feature = "std")]
 pub mod control;
+#[cfg(feature = "std")]
 pub mod integrate;
 pub mod model;
 pub mod scalar;
 pub mod state;
 
+#[cfg(feature = "std")]
 pub use integrate::{
     Diagnostics, DormandPrince, FixedStep, IntegrateError, Integrator, Lgvi, Rk4, Run,
 };
@@ -49,6 +63,25 @@ pub use state::{
 pub mod __private {
     pub use furuta_derive::pendulum_impl;
     pub use nalgebra;
+
+    /// The items the generated code writes only with the `std` feature (the trait's
+    /// `mass_positions`): expands to its input with `std`, to nothing without.
+    #[cfg(feature = "std")]
+    #[macro_export]
+    #[doc(hidden)]
+    macro_rules! __with_std {
+        ($($item:item)*) => { $($item)* };
+    }
+    /// The items the generated code writes only with the `std` feature: without it, nothing.
+    #[cfg(not(feature = "std"))]
+    #[macro_export]
+    #[doc(hidden)]
+    macro_rules! __with_std {
+        ($($item:item)*) => {};
+    }
+    pub use crate::__with_std as with_std;
+    #[cfg(feature = "std")]
+    pub use std::vec::Vec;
 
     /// Converts a constant of the generated code to the scalar type (free for `f64`).
     #[inline(always)]

@@ -301,8 +301,10 @@ pub fn emit(
                     _ => false,
                 }
             }
-            fn mass_positions(&self, q: &#na::SVector<Scalar, #nq>) -> ::std::vec::Vec<#na::Vector3<Scalar>> {
-                ::std::vec::Vec::from(Self::positions(self, q))
+            #krate::__private::with_std! {
+                fn mass_positions(&self, q: &#na::SVector<Scalar, #nq>) -> #krate::__private::Vec<#na::Vector3<Scalar>> {
+                    #krate::__private::Vec::from(Self::positions(self, q))
+                }
             }
             #[inline]
             fn kinetic_energy(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {

@@ -3,10 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::diagnostics::{NewtonStats, Tracker};
-use super::{
-    check_span, check_start, check_step, drive_fixed, input, steps_for_span, FixedStep,
-    IntegrateError, Integrator, Run, Stepper,
-};
+use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
 use crate::state::{offsets, State};
 
@@ -658,51 +655,7 @@ where
     }
 }
 
-impl Integrator for Lgvi {
-    fn integrate_until<M, C, O, const NQ: usize, const NU: usize>(
-        &self,
-        model: &M,
-        initial: &State<NQ>,
-        t0: f64,
-        t_end: f64,
-        control: C,
-        observer: O,
-    ) -> Result<Run<NQ>, IntegrateError>
-    where
-        M: Model<NQ, NU, Scalar = f64>,
-        C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
-        O: FnMut(f64, &State<NQ>),
-    {
-        check_step(self.h)?;
-        check_span(t0, t_end)?;
-        let (n, h) = steps_for_span(t0, t_end, self.h)?;
-        self.run(model, initial, (t0, Some(t_end)), h, n, &control, observer)
-    }
-}
-
-impl FixedStep for Lgvi {
-    fn step_size(&self) -> f64 {
-        self.h
-    }
-
-    fn integrate_steps<M, C, O, const NQ: usize, const NU: usize>(
-        &self,
-        model: &M,
-        initial: &State<NQ>,
-        t0: f64,
-        n: usize,
-        control: C,
-        observer: O,
-    ) -> Result<Run<NQ>, IntegrateError>
-    where
-        M: Model<NQ, NU, Scalar = f64>,
-        C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
-        O: FnMut(f64, &State<NQ>),
-    {
-        check_step(self.h)?;
-        self.run(model, initial, (t0, None), self.h, n, &control, observer)
-    }
-}
+super::fixed_step_integrator!(Lgvi);
 
 impl Lgvi {
     #[allow(clippy::too_many_arguments)]
@@ -721,7 +674,6 @@ impl Lgvi {
         C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
         O: FnMut(f64, &State<NQ>),
     {
-        check_start(model, initial, t0)?;
         let manifolds = M::MANIFOLDS;
         let q = *initial.q();
         let qd = *initial.qd();

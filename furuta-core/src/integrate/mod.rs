@@ -13,6 +13,8 @@
 //! - [`DormandPrince`]: adaptive embedded Runge–Kutta 5(4) with error control, the accuracy
 //!   reference.
 //!
+//! A method chosen at run time (by name) runs through one [`Plan`].
+//!
 //! Every integrator runs until a time ([`Integrator::integrate_until`]); the fixed-step ones also
 //! run a number of steps ([`FixedStep::integrate_steps`]). The control input is a function
 //! `Fn(t, &q, &q̇) -> SVector<f64, NU>` (use [`zero_input`] for none); an observer
@@ -54,6 +56,7 @@
 //! ```
 
 mod diagnostics;
+mod dispatch;
 mod dopri;
 mod lgvi;
 mod rk4;
@@ -63,6 +66,7 @@ use core::fmt;
 use nalgebra::SVector;
 
 pub use diagnostics::{ConstraintErrors, Diagnostics, EnergyErrors, NewtonStats};
+pub use dispatch::{Method, Plan, Span};
 pub use dopri::DormandPrince;
 pub use lgvi::Lgvi;
 pub use rk4::Rk4;
@@ -341,6 +345,72 @@ pub(crate) fn steps_for_span(t0: f64, t_end: f64, h: f64) -> Result<(usize, f64)
     let n = n.max(1.0) as usize;
     Ok((n, span / n as f64))
 }
+
+/// The [`Integrator`] and [`FixedStep`] impls of a fixed-step method: a type with a field `h`
+/// (the step size) and a method `run(&self, model, initial, (t0, Option<t_end>), h, n, &control,
+/// observer)` that takes `n` steps of `h` from a validated start. Both entry points validate the
+/// step and the start here, once for every method; `integrate_until` also picks the `n` equal
+/// steps that end at `t_end` ([`steps_for_span`]).
+macro_rules! fixed_step_integrator {
+    ($method:ty) => {
+        impl $crate::integrate::Integrator for $method {
+            fn integrate_until<M, C, O, const NQ: usize, const NU: usize>(
+                &self,
+                model: &M,
+                initial: &$crate::state::State<NQ>,
+                t0: f64,
+                t_end: f64,
+                control: C,
+                observer: O,
+            ) -> Result<$crate::integrate::Run<NQ>, $crate::integrate::IntegrateError>
+            where
+                M: $crate::model::Model<NQ, NU, Scalar = f64>,
+                C: Fn(
+                    f64,
+                    &nalgebra::SVector<f64, NQ>,
+                    &nalgebra::SVector<f64, NQ>,
+                ) -> nalgebra::SVector<f64, NU>,
+                O: FnMut(f64, &$crate::state::State<NQ>),
+            {
+                $crate::integrate::check_step(self.h)?;
+                $crate::integrate::check_span(t0, t_end)?;
+                let (n, h) = $crate::integrate::steps_for_span(t0, t_end, self.h)?;
+                $crate::integrate::check_start(model, initial, t0)?;
+                self.run(model, initial, (t0, Some(t_end)), h, n, &control, observer)
+            }
+        }
+
+        impl $crate::integrate::FixedStep for $method {
+            fn step_size(&self) -> f64 {
+                self.h
+            }
+
+            fn integrate_steps<M, C, O, const NQ: usize, const NU: usize>(
+                &self,
+                model: &M,
+                initial: &$crate::state::State<NQ>,
+                t0: f64,
+                n: usize,
+                control: C,
+                observer: O,
+            ) -> Result<$crate::integrate::Run<NQ>, $crate::integrate::IntegrateError>
+            where
+                M: $crate::model::Model<NQ, NU, Scalar = f64>,
+                C: Fn(
+                    f64,
+                    &nalgebra::SVector<f64, NQ>,
+                    &nalgebra::SVector<f64, NQ>,
+                ) -> nalgebra::SVector<f64, NU>,
+                O: FnMut(f64, &$crate::state::State<NQ>),
+            {
+                $crate::integrate::check_step(self.h)?;
+                $crate::integrate::check_start(model, initial, t0)?;
+                self.run(model, initial, (t0, None), self.h, n, &control, observer)
+            }
+        }
+    };
+}
+pub(crate) use fixed_step_integrator;
 
 /// One fixed step of a method, on states it keeps itself.
 pub(crate) trait Stepper<const NQ: usize> {

@@ -3,10 +3,7 @@
 use nalgebra::SVector;
 
 use super::diagnostics::Tracker;
-use super::{
-    check_span, check_start, check_step, drive_fixed, input, steps_for_span, FixedStep,
-    IntegrateError, Integrator, Run, Stepper,
-};
+use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
 use crate::state::{norm_error, project_ambient, tangency_error, State};
 
@@ -119,40 +116,18 @@ where
     }
 }
 
-impl Integrator for Rk4 {
-    fn integrate_until<M, C, O, const NQ: usize, const NU: usize>(
+super::fixed_step_integrator!(Rk4);
+
+impl Rk4 {
+    #[allow(clippy::too_many_arguments)]
+    fn run<M, C, O, const NQ: usize, const NU: usize>(
         &self,
         model: &M,
         initial: &State<NQ>,
-        t0: f64,
-        t_end: f64,
-        control: C,
-        observer: O,
-    ) -> Result<Run<NQ>, IntegrateError>
-    where
-        M: Model<NQ, NU, Scalar = f64>,
-        C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
-        O: FnMut(f64, &State<NQ>),
-    {
-        check_step(self.h)?;
-        check_span(t0, t_end)?;
-        let (n, h) = steps_for_span(t0, t_end, self.h)?;
-        run(model, initial, (t0, Some(t_end)), h, n, &control, observer)
-    }
-}
-
-impl FixedStep for Rk4 {
-    fn step_size(&self) -> f64 {
-        self.h
-    }
-
-    fn integrate_steps<M, C, O, const NQ: usize, const NU: usize>(
-        &self,
-        model: &M,
-        initial: &State<NQ>,
-        t0: f64,
+        (t0, t_end): (f64, Option<f64>),
+        h: f64,
         n: usize,
-        control: C,
+        control: &C,
         observer: O,
     ) -> Result<Run<NQ>, IntegrateError>
     where
@@ -160,32 +135,13 @@ impl FixedStep for Rk4 {
         C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
         O: FnMut(f64, &State<NQ>),
     {
-        check_step(self.h)?;
-        run(model, initial, (t0, None), self.h, n, &control, observer)
+        let mut stepper = Rk4Stepper {
+            model,
+            control,
+            manifolds: M::MANIFOLDS,
+            q: *initial.q(),
+            qd: *initial.qd(),
+        };
+        drive_fixed(model, &mut stepper, (t0, t_end), h, n, observer)
     }
-}
-
-fn run<M, C, O, const NQ: usize, const NU: usize>(
-    model: &M,
-    initial: &State<NQ>,
-    (t0, t_end): (f64, Option<f64>),
-    h: f64,
-    n: usize,
-    control: &C,
-    observer: O,
-) -> Result<Run<NQ>, IntegrateError>
-where
-    M: Model<NQ, NU, Scalar = f64>,
-    C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
-    O: FnMut(f64, &State<NQ>),
-{
-    check_start(model, initial, t0)?;
-    let mut stepper = Rk4Stepper {
-        model,
-        control,
-        manifolds: M::MANIFOLDS,
-        q: *initial.q(),
-        qd: *initial.qd(),
-    };
-    drive_fixed(model, &mut stepper, (t0, t_end), h, n, observer)
 }

@@ -1,6 +1,10 @@
 //! The [`Model`] trait every generated pendulum implements, and the metadata types it exposes.
 
-use nalgebra::{RealField, SMatrix, SVector, Vector3};
+mod checked;
+
+use nalgebra::{RealField, SMatrix, SVector};
+
+pub use checked::{check_layout_of, check_parameters, checked_forward_dynamics};
 
 /// The manifold a link lives on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -230,7 +234,11 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
     fn set_parameter(&mut self, index: usize, value: Self::Scalar) -> bool;
     /// Positions `x_a(q)` of the point masses in the inertial frame, in declaration order (the
     /// generated `positions`, one vector per entry of [`MASSES`](Model::MASSES)).
-    fn mass_positions(&self, q: &SVector<Self::Scalar, NQ>) -> Vec<Vector3<Self::Scalar>>;
+    ///
+    /// Only with the `std` feature (the default); without it, the generated inherent
+    /// `positions` returns the same vectors as an array.
+    #[cfg(feature = "std")]
+    fn mass_positions(&self, q: &SVector<Self::Scalar, NQ>) -> Vec<nalgebra::Vector3<Self::Scalar>>;
     /// Kinetic energy.
     fn kinetic_energy(
         &self,
