@@ -6,9 +6,10 @@ use numpy::{PyArrayDyn, PyReadonlyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::state::{self, Link};
+use furuta::state::given::{self as state, Link};
 
-/// Tolerance on `||q_i| − 1|` and on `|q_iᵀ q̇_i|`, per link: the command line's (`furuta eval`).
+/// Tolerance of the fast path of [`check_state`], per link: the library's bound on `||q_i| − 1|`
+/// and its tangency bound at unit speed.
 pub const TOLERANCE: f64 = furuta::state::UNIT_TOLERANCE;
 
 /// A `ValueError`.
@@ -239,8 +240,8 @@ fn all_finite(v: &[f64]) -> bool {
 
 /// A sufficient test for [`check_state`] without square roots or messages: every component
 /// finite, `|q_i|² − 1| ≤ tol` (which implies `||q_i| − 1| ≤ tol / (1 + |q_i|) < tol`) and
-/// `|q_iᵀ q̇_i| ≤ tol` summed in the same order as the command line's check. When it fails, the
-/// full check decides (and words the error).
+/// `|q_iᵀ q̇_i| ≤ tol` (which implies the library's relative rule, `≤ tol · max(1, |q̇_i|)`).
+/// When it fails, the full check decides (and words the error).
 #[inline]
 fn surely_valid(links: &[Link], q: &[f64], qd: &[f64], u: &[f64]) -> bool {
     if !(all_finite(q) && all_finite(qd) && all_finite(u)) {
@@ -264,6 +265,6 @@ pub fn check_state(links: &[Link], q: &[f64], qd: &[f64], u: &[f64]) -> Result<(
     check_finite("q", q)?;
     check_finite("qdot", qd)?;
     check_finite("u", u)?;
-    state::check_unit("q", q, links, TOLERANCE)?;
-    state::check_tangent("qdot", q, qd, links, TOLERANCE)
+    state::check_unit("q", q, links)?;
+    state::check_tangent("qdot", q, qd, links)
 }

@@ -12,11 +12,8 @@ mod analysis;
 mod input;
 mod rows;
 mod simulate;
-/// The command line's checks and messages, compiled in from its source (one definition of each
-/// message); not every helper there is needed here.
-#[path = "../../src/cli/state.rs"]
-#[allow(dead_code)]
-mod state;
+/// The library's checks of values given as slices, with the command line's messages.
+use furuta::state::given as state;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 

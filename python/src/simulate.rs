@@ -4,11 +4,11 @@
 use std::cell::RefCell;
 
 use furuta::control::{Controller, LocalLqr};
-use furuta::integrate::{Diagnostics, DormandPrince, FixedStep, Integrator, Lgvi, Rk4, Run};
+use furuta::integrate::{self, Diagnostics, Method, Run, Span};
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::state::State;
-use furuta::{IntegrateError, Manifold};
+use furuta::IntegrateError;
 use numpy::prelude::*;
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -16,42 +16,8 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::analysis::{Lqr, LqrSpec};
 use crate::input::{check_finite, float_array, value_error};
-use crate::state::{self, Link};
+use furuta::state::given as state;
 use crate::{detached, shaped, IntegrationError, Model};
-
-/// Initial states within this of the manifold (per link) are used as given (the command line's).
-const EXACT: f64 = 1e-9;
-/// Initial states within this of the manifold are projected onto it (with a warning); farther
-/// ones are refused (the command line's).
-const PROJECTABLE: f64 = 1e-3;
-
-/// The integrators.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Runge–Kutta 4, projected.
-    Rk4,
-    /// Lie group variational integrator.
-    Lgvi,
-    /// Dormand–Prince 5(4), adaptive.
-    Dopri,
-}
-
-impl Method {
-    fn name(self) -> &'static str {
-        match self {
-            Method::Rk4 => "rk4",
-            Method::Lgvi => "lgvi",
-            Method::Dopri => "dopri",
-        }
-    }
-}
-
-/// How long to run.
-#[derive(Clone, Copy, Debug)]
-enum Span {
-    Steps(usize),
-    Until(f64),
-}
 
 /// The feedback of a run.
 #[derive(Clone)]
@@ -137,15 +103,10 @@ impl<'py> Args<'py> {
             }
             _ => return Err(value_error("give either steps or t_end (exactly one)")),
         };
-        let method = match integrator {
-            "lgvi" => Method::Lgvi,
-            "rk4" => Method::Rk4,
-            "dopri" => Method::Dopri,
-            other => {
-                return Err(value_error(format!(
-                    "unknown integrator '{other}'; the integrators are lgvi, rk4, dopri"
-                )))
-            }
+        let Some(method) = Method::from_name(integrator) else {
+            return Err(value_error(format!(
+                "unknown integrator '{integrator}'; the integrators are lgvi, rk4, dopri"
+            )));
         };
         if every == 0 {
             return Err(value_error("every must be at least 1"));
@@ -206,72 +167,11 @@ impl<'py> Args<'py> {
     }
 }
 
-/// The initial state: as given within [`EXACT`] of the manifold, projected onto it (with a
-/// note) within [`PROJECTABLE`], refused beyond; the command line's rule and messages.
-fn initial_state<const NQ: usize>(
-    manifolds: &'static [Manifold],
-    q: &[f64],
-    qd: &[f64],
-    links: &[Link],
-    notes: &mut Vec<String>,
-) -> Result<State<NQ>, String> {
-    let mut project = false;
-    for link in links {
-        let (qi, qdi) = (link.of(q), link.of(qd));
-        let n = state::norm(qi);
-        let off = (n - 1.0).abs();
-        if off.is_nan() || off > PROJECTABLE {
-            return Err(format!(
-                "q0: link {} ({}) = {} has length {n}, not 1; give a unit vector",
-                link.number,
-                link.manifold.name(),
-                state::vector(qi)
-            ));
-        }
-        if off > EXACT {
-            notes.push(format!(
-                "q0 link {} had length {n}; normalized",
-                link.number
-            ));
-            project = true;
-        }
-        let d = state::dot(qi, qdi) / n;
-        if d.is_nan() || d.abs() > PROJECTABLE * state::norm(qdi).max(1.0) {
-            return Err(format!(
-                "qdot0: link {} = {} is not tangent to q0 link {} = {} (their dot product is {d})",
-                link.number,
-                state::vector(qdi),
-                link.number,
-                state::vector(qi)
-            ));
-        }
-        if d.abs() > EXACT * state::norm(qdi).max(1.0) {
-            notes.push(format!(
-                "qdot0 link {} had a normal component {d:.3e}; removed",
-                link.number
-            ));
-            project = true;
-        }
-    }
-    let q = SVector::<f64, NQ>::from_column_slice(q);
-    let qd = SVector::<f64, NQ>::from_column_slice(qd);
-    let made = if project {
-        State::new_projected(manifolds, q, qd)
-    } else {
-        State::new(manifolds, q, qd)
-    };
-    made.map_err(|e| format!("q0/qdot0: {e}"))
-}
-
-/// Runs `method` on `model` from `s0` with the feedback `control`.
-#[allow(clippy::too_many_arguments)]
+/// Runs `method` on `model` from `s0` with the feedback `control` (the library's dispatch).
 fn integrate<M, C, O, const NQ: usize, const NU: usize>(
-    method: Method,
+    args: &Plan,
     model: &M,
     s0: &State<NQ>,
-    dt: f64,
-    span: Span,
-    tol: f64,
     control: C,
     observer: O,
 ) -> Result<Run<NQ>, IntegrateError>
@@ -280,33 +180,13 @@ where
     C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
     O: FnMut(f64, &State<NQ>),
 {
-    match (method, span) {
-        (Method::Rk4, Span::Steps(n)) => {
-            Rk4::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-        }
-        (Method::Rk4, Span::Until(t)) => {
-            Rk4::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-        }
-        (Method::Lgvi, Span::Steps(n)) => {
-            Lgvi::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-        }
-        (Method::Lgvi, Span::Until(t)) => {
-            Lgvi::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-        }
-        (Method::Dopri, span) => {
-            let t_end = match span {
-                Span::Steps(n) => n as f64 * dt,
-                Span::Until(t) => t,
-            };
-            let expected = (t_end / dt).ceil().min(1e8) as usize;
-            let dopri = DormandPrince {
-                h_max: dt,
-                max_steps: expected.saturating_mul(100).clamp(1_000_000, 100_000_000),
-                ..DormandPrince::new(tol, tol)
-            };
-            dopri.integrate_until(model, s0, 0.0, t_end, control, observer)
-        }
-    }
+    let plan = integrate::Plan {
+        method: args.method,
+        dt: args.dt,
+        span: args.span,
+        tol: args.tol,
+    };
+    plan.integrate(model, s0, control, observer)
 }
 
 /// The recorded samples of a run.
@@ -345,9 +225,8 @@ impl Visitor for Sim<'_, '_> {
         M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
         let args = self.args;
-        let links = state::links(M::MANIFOLDS);
-        let mut notes = Vec::new();
-        let s0: State<NQ> = initial_state(M::MANIFOLDS, &args.q0, &args.qd0, &links, &mut notes)?;
+        let (s0, notes): (State<NQ>, _) =
+            state::initial_state(M::MANIFOLDS, &args.q0, &args.qd0, "")?;
         let mut samples = Samples::default();
         let every = args.every;
         let mut observe = |t: f64, s: &State<NQ>| {
@@ -364,14 +243,7 @@ impl Visitor for Sim<'_, '_> {
                 let u = SVector::<f64, NU>::from_column_slice(u);
                 let law = move |_: f64, _: &SVector<f64, NQ>, _: &SVector<f64, NQ>| u;
                 (
-                    integrate(
-                        args.method,
-                        &model,
-                        &s0,
-                        args.dt,
-                        args.span,
-                        args.tol,
-                        law,
+                    integrate(args, &model, &s0, law,
                         &mut observe,
                     ),
                     None,
@@ -379,14 +251,7 @@ impl Visitor for Sim<'_, '_> {
             }
             Control::Lqr(spec) => {
                 let lqr: LocalLqr<NQ, NU> = spec.build(&model)?;
-                let run = integrate(
-                    args.method,
-                    &model,
-                    &s0,
-                    args.dt,
-                    args.span,
-                    args.tol,
-                    lqr.law(),
+                let run = integrate(args, &model, &s0, lqr.law(),
                     &mut observe,
                 );
                 (run, lqr.left_region().map(|e| e.to_string()))
@@ -426,14 +291,7 @@ impl Visitor for Sim<'_, '_> {
                         }
                     };
                 (
-                    integrate(
-                        args.method,
-                        &model,
-                        &s0,
-                        args.dt,
-                        args.span,
-                        args.tol,
-                        law,
+                    integrate(args, &model, &s0, law,
                         &mut observe,
                     ),
                     None,
