@@ -3,7 +3,7 @@
 use nalgebra::SVector;
 
 use crate::model::{Manifold, Model};
-use crate::state::{norm_error, tangency_error};
+use crate::state::{measure, LinkErrors};
 
 /// How far states were from the manifold and its tangent bundle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -146,6 +146,22 @@ impl Tracker {
     ) where
         M: Model<NQ, NU, Scalar = f64>,
     {
+        let errors = measure(self.manifolds, q, qd);
+        self.observe_measured(model, q, qd, errors);
+    }
+
+    /// Records a state returned to the caller whose constraint errors the integrator measured
+    /// already (while projecting it).
+    #[inline]
+    pub(crate) fn observe_measured<M, const NQ: usize, const NU: usize>(
+        &mut self,
+        model: &M,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        errors: LinkErrors,
+    ) where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
         let t = model.kinetic_energy(q, qd);
         let e = t + model.potential_energy(q);
         let err = (e - self.diag.energy.initial).abs();
@@ -158,10 +174,7 @@ impl Tracker {
         } else {
             en.max_abs
         };
-        self.diag.constraints.update(
-            norm_error(self.manifolds, q),
-            tangency_error(self.manifolds, q, qd),
-        );
+        self.diag.constraints.update(errors.norm, errors.tangency);
     }
 
     /// Records the constraint errors of a state before projection.

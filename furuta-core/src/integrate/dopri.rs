@@ -5,7 +5,7 @@ use nalgebra::SVector;
 use super::diagnostics::Tracker;
 use super::{check_span, check_start, input, IntegrateError, Integrator, Run};
 use crate::model::{Manifold, Model};
-use crate::state::{norm_error, project_ambient, tangency_error, State};
+use crate::state::{project_ambient, project_measured, State};
 
 /// Dormand–Prince 5(4) with error control: the accuracy reference.
 ///
@@ -170,11 +170,6 @@ impl Integrator for DormandPrince {
             let u = input(&control, t, q, v)?;
             Ok(model.forward_dynamics(q, v, &u))
         };
-        let projected = |q: &V<NQ>, v: &V<NQ>| {
-            let (mut q, mut v) = (*q, *v);
-            project_ambient(manifolds, &mut q, &mut v);
-            State::new_unchecked(manifolds, q, v)
-        };
 
         let (mut q, mut v) = (*initial.q(), *initial.qd());
         let mut tracker = Tracker::new(model, &q, &v);
@@ -266,15 +261,14 @@ impl Integrator for DormandPrince {
             if err <= 1.0 {
                 t = if last { t_end } else { t + h };
                 tracker.diag.steps += 1;
-                tracker.unprojected(
-                    norm_error(manifolds, &qn),
-                    tangency_error(manifolds, &qn, &vn),
-                );
+                let (mut pq, mut pv) = (qn, vn);
+                let (before, after) = project_measured(manifolds, &mut pq, &mut pv);
+                tracker.unprojected(before.norm, before.tangency);
                 // Back onto the manifold after every accepted step: the generated equations hold
                 // on the manifold only, and an unprojected state drifts away over long runs. The
                 // projection moves the state by far less than the tolerance; it costs the
                 // first-same-as-last evaluation.
-                let out = projected(&qn, &vn);
+                let out = State::new_unchecked(manifolds, pq, pv);
                 q = *out.q();
                 v = *out.qd();
                 k1 = if q == qn && v == vn {
@@ -283,7 +277,7 @@ impl Integrator for DormandPrince {
                     tracker.diag.evaluations += 1;
                     accel(t, &q, &v)?
                 };
-                tracker.observe(model, out.q(), out.qd());
+                tracker.observe_measured(model, out.q(), out.qd(), after);
                 observer(t, &out);
                 if just_rejected {
                     fac = fac.min(1.0);
@@ -298,7 +292,11 @@ impl Integrator for DormandPrince {
         }
         Ok(Run {
             t,
-            state: projected(&q, &v),
+            state: {
+                let (mut q, mut v) = (q, v);
+                project_ambient(manifolds, &mut q, &mut v);
+                State::new_unchecked(manifolds, q, v)
+            },
             diagnostics: tracker.diag,
         })
     }

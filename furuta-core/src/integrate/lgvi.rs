@@ -5,7 +5,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use super::diagnostics::{NewtonStats, Tracker};
 use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
-use crate::state::{offsets, State};
+use crate::state::{measure, offsets, LinkErrors, State};
 
 /// Residual below `NEWTON_TOLERANCE · ε · (size of its terms)` counts as round-off (sizes as
 /// largest components).
@@ -559,7 +559,12 @@ where
     M: Model<NQ, NU, Scalar = f64>,
     C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
 {
-    fn step(&mut self, t: f64, h: f64, tracker: &mut Tracker) -> Result<(), IntegrateError> {
+    fn step(
+        &mut self,
+        t: f64,
+        h: f64,
+        tracker: &mut Tracker,
+    ) -> Result<LinkErrors, IntegrateError> {
         let grad_u0 = self.model.potential_gradient(&self.q);
         // Warm start: the Taylor step q + h q̇ + (h²/2) q̈ read in the tangent frame (within
         // O(h³) of the solution).
@@ -633,17 +638,15 @@ where
         let p1 = tangential(self.manifolds, &q1, e.hkp + e.mv - hg1 + f1);
         let frame1 = frame(self.manifolds, &q1);
         let qd1 = self.velocity(t + h, &q1, &frame1, &p1)?;
-        tracker.unprojected(
-            worst,
-            crate::state::tangency_error(self.manifolds, &q1, &qd1),
-        );
+        let errors = measure(self.manifolds, &q1, &qd1);
+        tracker.unprojected(worst, errors.tangency);
 
         self.q = q1;
         self.frame = frame1;
         self.p = p1;
         self.qd = qd1;
         tracker.diag.newton = Some(self.newton);
-        Ok(())
+        Ok(errors)
     }
 
     fn q(&self) -> &SVector<f64, NQ> {

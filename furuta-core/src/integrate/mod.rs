@@ -72,7 +72,7 @@ pub use lgvi::Lgvi;
 pub use rk4::Rk4;
 
 use crate::model::Model;
-use crate::state::{check_layout_of, check_parameters, State, StateError};
+use crate::state::{check_layout_of, check_parameters, LinkErrors, State, StateError};
 use diagnostics::Tracker;
 
 /// Why a run stopped without a result.
@@ -414,8 +414,10 @@ pub(crate) use fixed_step_integrator;
 
 /// One fixed step of a method, on states it keeps itself.
 pub(crate) trait Stepper<const NQ: usize> {
-    /// Advances from `t` by `h`, updating the diagnostics' unprojected errors and counters.
-    fn step(&mut self, t: f64, h: f64, tracker: &mut Tracker) -> Result<(), IntegrateError>;
+    /// Advances from `t` by `h`, updating the diagnostics' unprojected errors and counters;
+    /// returns the constraint errors of the new state.
+    fn step(&mut self, t: f64, h: f64, tracker: &mut Tracker)
+        -> Result<LinkErrors, IntegrateError>;
     /// The current configuration (on the manifold).
     fn q(&self) -> &SVector<f64, NQ>;
     /// The current velocity (tangent).
@@ -445,7 +447,7 @@ where
     );
     let mut t = t0;
     for k in 0..n {
-        stepper.step(t, h, &mut tracker)?;
+        let errors = stepper.step(t, h, &mut tracker)?;
         t = match t_end {
             Some(t_end) if k + 1 == n => t_end,
             _ => t0 + (k + 1) as f64 * h,
@@ -455,7 +457,7 @@ where
             return Err(IntegrateError::NonFiniteState { t });
         }
         tracker.diag.steps += 1;
-        tracker.observe(model, q, qd);
+        tracker.observe_measured(model, q, qd, errors);
         observer(t, &State::new_unchecked(manifolds, *q, *qd));
     }
     Ok(Run {

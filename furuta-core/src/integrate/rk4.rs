@@ -5,7 +5,7 @@ use nalgebra::SVector;
 use super::diagnostics::Tracker;
 use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
-use crate::state::{norm_error, project_ambient, tangency_error, State};
+use crate::state::{project_measured, LinkErrors, State};
 
 /// Classical fourth-order Runge–Kutta with fixed step `h`.
 ///
@@ -83,7 +83,12 @@ where
     M: Model<NQ, NU, Scalar = f64>,
     C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
 {
-    fn step(&mut self, t: f64, h: f64, tracker: &mut Tracker) -> Result<(), IntegrateError> {
+    fn step(
+        &mut self,
+        t: f64,
+        h: f64,
+        tracker: &mut Tracker,
+    ) -> Result<LinkErrors, IntegrateError> {
         let (q, v) = (self.q, self.qd);
         let half = 0.5 * h;
         let a1 = self.accel(t, &q, &v)?;
@@ -97,14 +102,11 @@ where
         let mut qn = q + (v + (v2 + v3) * 2.0 + v4) * sixth;
         let mut vn = v + (a1 + (a2 + a3) * 2.0 + a4) * sixth;
         tracker.diag.evaluations += 4;
-        tracker.unprojected(
-            norm_error(self.manifolds, &qn),
-            tangency_error(self.manifolds, &qn, &vn),
-        );
-        project_ambient(self.manifolds, &mut qn, &mut vn);
+        let (before, after) = project_measured(self.manifolds, &mut qn, &mut vn);
+        tracker.unprojected(before.norm, before.tangency);
         self.q = qn;
         self.qd = vn;
-        Ok(())
+        Ok(after)
     }
 
     fn q(&self) -> &SVector<f64, NQ> {

@@ -66,7 +66,9 @@ mod sphere;
 pub use bundle::{LinkTangent, State};
 pub use config::{Config, LinkPoint};
 pub use error::{PointError, StateError};
-pub(crate) use layout::{norm_error, offsets, project_ambient, tangency_error};
+pub(crate) use layout::{
+    measure, offsets, project_ambient, project_measured, LinkErrors,
+};
 pub(crate) use sphere::all_finite;
 pub use sphere::{
     check_point, check_tangent, S1Point, S1Tangent, S2Point, S2Tangent, SpherePoint,

@@ -10,9 +10,6 @@ use serde_json::{Map, Value};
 use super::state::{self, Link};
 use super::{unknown_model, Failure};
 
-/// Tolerance on `||q_i| − 1|` and on `|q_iᵀ q̇_i|`, per link.
-pub const TOLERANCE: f64 = 1e-9;
-
 /// The long help of `furuta eval`.
 pub const LONG_HELP: &str = "\
 Evaluate a model's forward dynamics and energy on JSON lines read from standard input.
@@ -29,7 +26,7 @@ Each answer is one line: {\"qddot\": [...], \"energy\": E}. With --jacobian it a
 Jacobians of qddot (row i is component i of qddot; only their action on directions tangent to
 the manifold is intrinsic). A line that is not valid (bad JSON,
 an unknown field, wrong lengths, a link of q whose length is off 1 by more than 1e-9, a link of
-qdot whose dot product with q is beyond 1e-9, an unknown parameter, a non-positive mass or length,
+qdot whose dot product with q is beyond 1e-9 times max(1, |qdot link|), an unknown parameter, a non-positive mass or length,
 a number out of range, a non-finite result) is answered with {\"error\": \"line N: ...\"} and the
 following lines are still answered; the exit status is then 1. Empty lines are skipped.";
 
@@ -227,8 +224,8 @@ where
             state::set_parameter(&mut model, name, key, x)?;
         }
     }
-    state::check_unit("q", &q, links, TOLERANCE)?;
-    state::check_tangent("qdot", &q, &qd, links, TOLERANCE)?;
+    state::check_unit("q", &q, links)?;
+    state::check_tangent("qdot", &q, &qd, links)?;
 
     let q = SVector::<f64, NQ>::from_column_slice(&q);
     let qd = SVector::<f64, NQ>::from_column_slice(&qd);

@@ -23,7 +23,8 @@ mod new;
 mod plot;
 mod show;
 mod simulate;
-mod state;
+/// The library's checks of values given on the command line, with their messages.
+use furuta::state::given as state;
 
 use std::io::{self, Write};
 use std::process::ExitCode;

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use clap::{ArgGroup, Args, ValueEnum};
 use furuta::control::{Controller, EnergySwingUp, LocalLqr, Saturated, Supervisor};
-use furuta::integrate::{Diagnostics, DormandPrince, FixedStep, Integrator, Lgvi, Rk4, Run};
+use furuta::integrate::{Diagnostics, Plan, Span};
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::state::State;
@@ -19,11 +19,6 @@ use super::plot::{self, ImageFormat, PlotKind, Recorder};
 use super::state::{self, Link};
 use super::{unknown_model, Failure};
 
-/// Initial states within this of the manifold (per link) are used as given.
-const EXACT: f64 = 1e-9;
-/// Initial states within this of the manifold are projected onto it (with a note); farther ones
-/// are refused.
-const PROJECTABLE: f64 = 1e-3;
 /// Samples the plot keeps at most.
 const PLOT_SAMPLES: usize = 4000;
 /// A run still going after this long shows a progress bar (when stderr is a terminal).
@@ -47,10 +42,16 @@ pub enum Method {
 
 impl Method {
     fn name(self) -> &'static str {
-        match self {
-            Method::Rk4 => "rk4",
-            Method::Lgvi => "lgvi",
-            Method::Dopri => "dopri",
+        furuta::integrate::Method::from(self).name()
+    }
+}
+
+impl From<Method> for furuta::integrate::Method {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Rk4 => Self::Rk4,
+            Method::Lgvi => Self::Lgvi,
+            Method::Dopri => Self::Dopri,
         }
     }
 }
@@ -171,15 +172,6 @@ where
             Law::SwingUp(c) => c.control(t, q, qd),
         }
     }
-}
-
-/// How long to run.
-#[derive(Clone, Copy, Debug)]
-enum Span {
-    /// `n` steps of `dt`.
-    Steps(usize),
-    /// Until a time.
-    Until(f64),
 }
 
 /// A comma-separated list of finite numbers.
@@ -368,64 +360,6 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     furuta::models::visit(&args.model, sim).ok_or_else(|| unknown_model(&args.model))?
 }
 
-/// The initial state: as given when it is on the manifold to [`EXACT`], projected onto it (with
-/// a note) within [`PROJECTABLE`], refused beyond.
-fn initial_state<const NQ: usize>(
-    manifolds: &'static [furuta::Manifold],
-    q: &[f64],
-    qd: &[f64],
-    links: &[Link],
-    notes: &mut Vec<String>,
-) -> Result<State<NQ>, Failure> {
-    let mut project = false;
-    for link in links {
-        let (qi, qdi) = (link.of(q), link.of(qd));
-        let n = state::norm(qi);
-        let off = (n - 1.0).abs();
-        if off.is_nan() || off > PROJECTABLE {
-            return Err(Failure::Usage(format!(
-                "--q0: link {} ({}) = {} has length {n}, not 1; give a unit vector",
-                link.number,
-                link.manifold.name(),
-                state::vector(qi)
-            )));
-        }
-        if off > EXACT {
-            notes.push(format!(
-                "q0 link {} had length {n}; normalized",
-                link.number
-            ));
-            project = true;
-        }
-        // Tangency relative to the link's speed, measured on the normalized link.
-        let d = state::dot(qi, qdi) / n;
-        if d.is_nan() || d.abs() > PROJECTABLE * state::norm(qdi).max(1.0) {
-            return Err(Failure::Usage(format!(
-                "--qdot0: link {} = {} is not tangent to q0 link {} = {} (their dot product is {d})",
-                link.number,
-                state::vector(qdi),
-                link.number,
-                state::vector(qi)
-            )));
-        }
-        if d.abs() > EXACT * state::norm(qdi).max(1.0) {
-            notes.push(format!(
-                "qdot0 link {} had a normal component {d:.3e}; removed",
-                link.number
-            ));
-            project = true;
-        }
-    }
-    let q = SVector::<f64, NQ>::from_column_slice(q);
-    let qd = SVector::<f64, NQ>::from_column_slice(qd);
-    let made = if project {
-        State::new_projected(manifolds, q, qd)
-    } else {
-        State::new(manifolds, q, qd)
-    };
-    made.map_err(|e| Failure::Usage(format!("--q0/--qdot0: {e}")))
-}
-
 /// `q1_1,q1_2,...`.
 fn component_names(prefix: &str, links: &[Link]) -> Vec<String> {
     links
@@ -554,54 +488,6 @@ impl<M> Sink<'_, M> {
         }
         if let Some(r) = &mut self.recorder {
             r.finish(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0);
-        }
-    }
-}
-
-/// Runs `method` on `model` from `s0`, handing every state to `observer`.
-#[allow(clippy::too_many_arguments)]
-fn integrate<M, C, O, const NQ: usize, const NU: usize>(
-    method: Method,
-    model: &M,
-    s0: &State<NQ>,
-    dt: f64,
-    span: Span,
-    tol: f64,
-    control: C,
-    observer: O,
-) -> Result<Run<NQ>, IntegrateError>
-where
-    M: Model<NQ, NU, Scalar = f64>,
-    C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
-    O: FnMut(f64, &State<NQ>),
-{
-    match (method, span) {
-        (Method::Rk4, Span::Steps(n)) => {
-            Rk4::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-        }
-        (Method::Rk4, Span::Until(t)) => {
-            Rk4::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-        }
-        (Method::Lgvi, Span::Steps(n)) => {
-            Lgvi::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-        }
-        (Method::Lgvi, Span::Until(t)) => {
-            Lgvi::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-        }
-        (Method::Dopri, span) => {
-            let t_end = match span {
-                Span::Steps(n) => n as f64 * dt,
-                Span::Until(t) => t,
-            };
-            // A run whose step size collapses would write a row per step: stop it at a hundred
-            // times the steps of --dt instead of the library's 10⁸.
-            let expected = (t_end / dt).ceil().min(1e8) as usize;
-            let dopri = DormandPrince {
-                h_max: dt,
-                max_steps: expected.saturating_mul(100).clamp(1_000_000, 100_000_000),
-                ..DormandPrince::new(tol, tol)
-            };
-            dopri.integrate_until(model, s0, 0.0, t_end, control, observer)
         }
     }
 }
@@ -739,8 +625,8 @@ impl Visitor for Sim {
             }
             u
         };
-        let mut notes = Vec::new();
-        let s0: State<NQ> = initial_state(M::MANIFOLDS, &self.q0, &self.qd0, &links, &mut notes)?;
+        let (s0, notes): (State<NQ>, _) =
+            state::initial_state(M::MANIFOLDS, &self.q0, &self.qd0, "--").map_err(Failure::Usage)?;
         for note in &notes {
             let _ = writeln!(io::stderr(), "note: {note}");
         }
@@ -779,16 +665,15 @@ impl Visitor for Sim {
             frames: self.animate.as_ref().map(|_| Vec::new()),
         };
         let start = Instant::now();
-        let result = integrate(
-            self.method,
-            &model,
-            &s0,
-            self.dt,
-            self.span,
-            self.tol,
-            control_law,
-            |t, s: &State<NQ>| sink.see::<NQ, NU>(t, s),
-        );
+        let plan = Plan {
+            method: self.method.into(),
+            dt: self.dt,
+            span: self.span,
+            tol: self.tol,
+        };
+        let result = plan.integrate(&model, &s0, control_law, |t, s: &State<NQ>| {
+            sink.see::<NQ, NU>(t, s)
+        });
         let elapsed = start.elapsed();
         sink.progress.finish();
         if let Ok(run) = &result {
