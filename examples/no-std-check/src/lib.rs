@@ -18,7 +18,8 @@ include!("../../../models/conventional.rs");
 /// followed by renormalising each link and removing the normal part of its velocity, with the
 /// arm torque `u`.
 pub fn step(model: &Conventional<f32>, q: &mut Vector4<f32>, qd: &mut Vector4<f32>, u: f32, h: f32) {
-    let qdd = model.forward_dynamics(q, qd, &SVector::<f32, 1>::new(u));
+    // Through the trait, as generic controller code would call it.
+    let qdd = Model::forward_dynamics(model, q, qd, &SVector::<f32, 1>::new(u));
     *qd += qdd * h;
     *q += *qd * h;
     for o in [0, 2] {
@@ -33,7 +34,7 @@ pub fn step(model: &Conventional<f32>, q: &mut Vector4<f32>, qd: &mut Vector4<f3
 /// The total energy in `f32`, for a controller's energy-based swing-up.
 #[must_use]
 pub fn energy(model: &Conventional<f32>, q: &Vector4<f32>, qd: &Vector4<f32>) -> f32 {
-    model.energy(q, qd)
+    Model::energy(model, q, qd)
 }
 
 /// The acceleration at a state given as plain arrays, checked the library's way (unit links,

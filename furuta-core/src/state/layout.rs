@@ -52,16 +52,7 @@ pub(crate) fn project_ambient<const NQ: usize>(
     q: &mut SVector<f64, NQ>,
     qd: &mut SVector<f64, NQ>,
 ) {
-    for (_, o, m) in offsets(manifolds) {
-        let n = m.ambient();
-        let norm = q.rows(o, n).norm();
-        if norm > 0.0 {
-            q.rows_mut(o, n).unscale_mut(norm);
-        }
-        let d = link_dot(q, qd, o, m);
-        let ql = q.rows(o, n).clone_owned();
-        qd.rows_mut(o, n).axpy(-d, &ql, 1.0);
-    }
+    project_measured(manifolds, q, qd);
 }
 
 /// Largest `| |q_i| − 1 |` over the links.
@@ -138,6 +129,7 @@ fn project_link<const N: usize, const NQ: usize>(
 }
 
 /// The constraint errors of `(q, qd)` in one pass over the links.
+#[cfg(feature = "std")]
 #[inline]
 pub(crate) fn measure<const NQ: usize>(
     manifolds: &[Manifold],
@@ -158,6 +150,7 @@ pub(crate) fn measure<const NQ: usize>(
     e
 }
 
+#[cfg(feature = "std")]
 #[inline(always)]
 fn link_norm_dot<const N: usize, const NQ: usize>(
     o: usize,

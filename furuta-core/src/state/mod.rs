@@ -66,6 +66,7 @@ mod sphere;
 pub use bundle::{LinkTangent, State};
 pub use config::{Config, LinkPoint};
 pub use error::{PointError, StateError};
+#[cfg(feature = "std")]
 pub(crate) use layout::{
     measure, offsets, project_ambient, project_measured, LinkErrors,
 };
