@@ -181,8 +181,15 @@ fn print_table() {
     let r = RECORDS.lock().unwrap();
     println!();
     println!(
-        "{:<14} {:<18} {:>12} {:>14} {:>16} {:>12} {:>10}",
-        "model", "what", "ns/element", "per second", "× forward dyn.", "evals/step", "Newton/step"
+        "{:<14} {:<18} {:>12} {:>14} {:>16} {:>12} {:>10} {:>14}",
+        "model",
+        "what",
+        "ns/element",
+        "per second",
+        "× forward dyn.",
+        "evals/step",
+        "Newton/step",
+        "× its evals"
     );
     for x in r.iter() {
         let ns = x.elapsed.as_nanos() as f64 / x.elements.max(1) as f64;
@@ -191,8 +198,15 @@ fn print_table() {
             .find(|y| y.model == x.model && y.what == "forward_dynamics")
             .map(|y| y.elapsed.as_nanos() as f64 / y.elements.max(1) as f64)
             .unwrap_or(f64::NAN);
+        // A Runge–Kutta step against the forward-dynamics evaluations it makes (the LGVI's
+        // evaluations are residuals, not forward dynamics).
+        let own = if x.what.starts_with("rk4") || x.what.starts_with("dopri") {
+            format!("{:.2}", ns / (fd * x.evaluations_per_step))
+        } else {
+            String::from("-")
+        };
         println!(
-            "{:<14} {:<18} {:>12.1} {:>14.3e} {:>16.2} {:>12} {:>10}",
+            "{:<14} {:<18} {:>12.1} {:>14.3e} {:>16.2} {:>12} {:>10} {:>14}",
             x.model,
             x.what,
             ns,
@@ -206,11 +220,13 @@ fn print_table() {
             x.newton_per_step
                 .map(|n| format!("{n:.2}"))
                 .unwrap_or_else(|| String::from("-")),
+            own,
         );
     }
     println!(
         "(ns/element: per step for the integrators, per evaluation for forward_dynamics; \
-         × forward dyn.: cost of one step in forward-dynamics evaluations of the same model)"
+         × forward dyn.: cost of one step in forward-dynamics evaluations of the same model; \
+         × its evals: a Runge–Kutta step over the evaluations it makes, diagnostics included)"
     );
 }
 

@@ -424,6 +424,56 @@ fn eval_defaults_parameters_it_is_not_given() {
     assert!(close(v["energy"].as_f64().unwrap(), model.energy(&q, &qd)));
 }
 
+/// One tangency rule: `eval` and `simulate` accept exactly the states the library accepts
+/// (`State::for_model`), including fast ones whose normal component is round-off relative to
+/// their speed, which an absolute bound would refuse.
+#[test]
+fn eval_and_simulate_accept_the_states_the_library_accepts() {
+    let q = [1.0, 0.0, 0.0, -1.0];
+    // (qdot, whether its normal component is within 1e-9 · max(1, |qdot link 1|))
+    let cases: [([f64; 4], bool); 4] = [
+        ([1e-7, 1e4, 0.0, 0.0], true),
+        ([5e-6, 1e4, 0.0, 0.0], true),
+        ([2e-5, 1e4, 0.0, 0.0], false),
+        ([1e-7, 1.0, 0.0, 0.0], false),
+    ];
+    for (qd, tangent) in cases {
+        let library = furuta::state::State::for_model(
+            &Conventional::default(),
+            SVector::from(q),
+            SVector::from(qd),
+        )
+        .is_ok();
+        assert_eq!(library, tangent, "{qd:?}");
+        let line = json!({"q": q, "qdot": qd, "u": [0.0]}).to_string();
+        let o = furuta(&["eval", "conventional"], &format!("{line}\n"));
+        assert_eq!(o.status.success(), library, "eval {qd:?}: {}", stdout(&o));
+        if !library {
+            assert!(stdout(&o).contains("is not tangent"), "{}", stdout(&o));
+        }
+        let qd0: Vec<String> = qd.iter().map(|x| x.to_string()).collect();
+        let o = simulate(&[
+            "conventional",
+            "--q0",
+            "1,0,0,-1",
+            "--qdot0",
+            &qd0.join(","),
+            "--dt",
+            "1e-7",
+            "--steps",
+            "1",
+        ]);
+        assert!(o.status.success(), "simulate {qd:?}: {}", stderr(&o));
+        // Within the projectable band, a state the library refuses is projected with a note.
+        assert_eq!(
+            !stderr(&o).contains("had a normal component"),
+            library,
+            "simulate {qd:?}: {}",
+            stderr(&o)
+        );
+    }
+}
+
 #[test]
 fn eval_reports_each_invalid_line_and_goes_on() {
     let valid = r#"{"q": [1, 0, 0, -1], "qdot": [0, 1, 0, 0], "u": [0.5]}"#;

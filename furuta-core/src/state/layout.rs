@@ -84,7 +84,7 @@ pub(crate) struct LinkErrors {
 }
 
 /// [`project_ambient`] and the constraint errors before and after it, in one pass over the
-/// links (fixed-size link blocks, one square root per link and state).
+/// links (fixed-size link blocks, one square root and one division per link).
 #[inline]
 pub(crate) fn project_measured<const NQ: usize>(
     manifolds: &[Manifold],
@@ -118,11 +118,14 @@ fn project_link<const N: usize, const NQ: usize>(
     before.norm = before.norm.max((norm - 1.0).abs());
     before.tangency = before.tangency.max(ql.dot(&vl).abs());
     if norm > 0.0 {
-        ql.unscale_mut(norm);
+        // One division per link.
+        ql *= 1.0 / norm;
     }
     let d = ql.dot(&vl);
     vl.axpy(-d, &ql, 1.0);
-    after.norm = after.norm.max((ql.norm() - 1.0).abs());
+    // `| |q| − 1 | = | |q|² − 1 | / (|q| + 1)`, and `|q| + 1 = 2` to round-off after the
+    // renormalisation: no second square root.
+    after.norm = after.norm.max(0.5 * (ql.norm_squared() - 1.0).abs());
     after.tangency = after.tangency.max(ql.dot(&vl).abs());
     q.fixed_rows_mut::<N>(o).copy_from(&ql);
     qd.fixed_rows_mut::<N>(o).copy_from(&vl);
