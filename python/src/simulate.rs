@@ -16,8 +16,8 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::analysis::{Lqr, LqrSpec};
 use crate::input::{check_finite, float_array, value_error};
-use furuta::state::given as state;
 use crate::{detached, shaped, IntegrationError, Model};
+use furuta::state::given as state;
 
 /// The feedback of a run.
 #[derive(Clone)]
@@ -242,18 +242,11 @@ impl Visitor for Sim<'_, '_> {
             Control::Constant(u) => {
                 let u = SVector::<f64, NU>::from_column_slice(u);
                 let law = move |_: f64, _: &SVector<f64, NQ>, _: &SVector<f64, NQ>| u;
-                (
-                    integrate(args, &model, &s0, law,
-                        &mut observe,
-                    ),
-                    None,
-                )
+                (integrate(args, &model, &s0, law, &mut observe), None)
             }
             Control::Lqr(spec) => {
                 let lqr: LocalLqr<NQ, NU> = spec.build(&model)?;
-                let run = integrate(args, &model, &s0, lqr.law(),
-                    &mut observe,
-                );
+                let run = integrate(args, &model, &s0, lqr.law(), &mut observe);
                 (run, lqr.left_region().map(|e| e.to_string()))
             }
             Control::Python => {
@@ -290,12 +283,7 @@ impl Visitor for Sim<'_, '_> {
                             }
                         }
                     };
-                (
-                    integrate(args, &model, &s0, law,
-                        &mut observe,
-                    ),
-                    None,
-                )
+                (integrate(args, &model, &s0, law, &mut observe), None)
             }
         };
         let result = match run {

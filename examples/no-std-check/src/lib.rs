@@ -17,7 +17,13 @@ include!("../../../models/conventional.rs");
 /// One step of a controller's model: semi-implicit Euler on the ambient coordinates in `f32`,
 /// followed by renormalising each link and removing the normal part of its velocity, with the
 /// arm torque `u`.
-pub fn step(model: &Conventional<f32>, q: &mut Vector4<f32>, qd: &mut Vector4<f32>, u: f32, h: f32) {
+pub fn step(
+    model: &Conventional<f32>,
+    q: &mut Vector4<f32>,
+    qd: &mut Vector4<f32>,
+    u: f32,
+    h: f32,
+) {
     // Through the trait, as generic controller code would call it.
     let qdd = Model::forward_dynamics(model, q, qd, &SVector::<f32, 1>::new(u));
     *qd += qdd * h;

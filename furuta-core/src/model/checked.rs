@@ -94,4 +94,3 @@ where
     }
     Ok(qdd)
 }
-

@@ -238,7 +238,8 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
     /// Only with the `std` feature (the default); without it, the generated inherent
     /// `positions` returns the same vectors as an array.
     #[cfg(feature = "std")]
-    fn mass_positions(&self, q: &SVector<Self::Scalar, NQ>) -> Vec<nalgebra::Vector3<Self::Scalar>>;
+    fn mass_positions(&self, q: &SVector<Self::Scalar, NQ>)
+        -> Vec<nalgebra::Vector3<Self::Scalar>>;
     /// Kinetic energy.
     fn kinetic_energy(
         &self,

@@ -202,4 +202,3 @@ impl<const NQ: usize> State<NQ> {
         tangency_error(self.q.manifolds, &self.q.q, &self.qd)
     }
 }
-

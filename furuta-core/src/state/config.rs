@@ -205,4 +205,3 @@ impl<const NQ: usize> Config<NQ> {
         norm_error(self.manifolds, &self.q)
     }
 }
-

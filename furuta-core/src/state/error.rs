@@ -154,4 +154,3 @@ impl fmt::Display for StateError {
 }
 
 impl core::error::Error for StateError {}
-

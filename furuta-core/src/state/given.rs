@@ -294,7 +294,10 @@ pub fn initial_state<const NQ: usize>(
         }
         let unit = check_point(qi).is_ok();
         if !unit {
-            notes.push(format!("q0 link {} had length {n}; normalized", link.number));
+            notes.push(format!(
+                "q0 link {} had length {n}; normalized",
+                link.number
+            ));
             project = true;
         }
         // Tangency relative to the link's speed, measured on the normalized link.
@@ -370,12 +373,19 @@ mod tests {
             for normal in [0.0, 1e-12, 1e-10, 5e-10, 2e-9, 1e-7, 1e-5] {
                 // A tangent of the given speed plus a normal component `normal · max(1, speed)`.
                 let scale = f64::max(1.0, speed);
-                let qd = [-0.8 * speed + 0.6 * normal * scale, 0.6 * speed + 0.8 * normal * scale];
+                let qd = [
+                    -0.8 * speed + 0.6 * normal * scale,
+                    0.6 * speed + 0.8 * normal * scale,
+                ];
                 let typed = State::<2>::new(&LAYOUT, q.into(), qd.into()).is_ok();
                 let text = check_tangent("qdot", &q, &qd, &l).is_ok();
                 let lenient = initial_state::<2>(&LAYOUT, &q, &qd, "").unwrap();
                 assert_eq!(typed, text, "speed {speed}, normal {normal}");
-                assert_eq!(typed, lenient.1.is_empty(), "speed {speed}, normal {normal}");
+                assert_eq!(
+                    typed,
+                    lenient.1.is_empty(),
+                    "speed {speed}, normal {normal}"
+                );
                 assert_eq!(typed, normal <= 1e-9, "speed {speed}, normal {normal}");
             }
         }

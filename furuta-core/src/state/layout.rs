@@ -73,7 +73,6 @@ pub(crate) fn tangency_error<const NQ: usize>(
         .fold(0.0, f64::max)
 }
 
-
 /// Constraint errors of states: the largest `| |q_i| − 1 |` and `|q_iᵀ q̇_i|` over the links.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct LinkErrors {

@@ -67,13 +67,10 @@ pub use bundle::{LinkTangent, State};
 pub use config::{Config, LinkPoint};
 pub use error::{PointError, StateError};
 #[cfg(feature = "std")]
-pub(crate) use layout::{
-    measure, offsets, project_ambient, project_measured, LinkErrors,
-};
+pub(crate) use layout::{measure, offsets, project_ambient, project_measured, LinkErrors};
 pub(crate) use sphere::all_finite;
 pub use sphere::{
-    check_point, check_tangent, S1Point, S1Tangent, S2Point, S2Tangent, SpherePoint,
-    SphereTangent,
+    check_point, check_tangent, S1Point, S1Tangent, S2Point, S2Tangent, SpherePoint, SphereTangent,
 };
 
 // The checks of a model's parameters and the checked forward dynamics live beside the model
@@ -89,4 +86,3 @@ pub const UNIT_TOLERANCE: f64 = 1e-9;
 
 /// Largest accepted `|qᵀ v| / max(1, |v|)` of a tangent vector given to a checked constructor.
 pub const TANGENCY_TOLERANCE: f64 = 1e-9;
-

@@ -262,4 +262,3 @@ impl S2Tangent {
         self.base.0.cross(&self.v)
     }
 }
-

@@ -241,7 +241,8 @@ where
             .iter()
             .map(|&c| cell(c))
             .collect::<Result<Vec<_>, _>>()?;
-        state::check_unit_within(&format!("line {}: q", number + 1), &q, &links, 1e-6).map_err(bad)?;
+        state::check_unit_within(&format!("line {}: q", number + 1), &q, &links, 1e-6)
+            .map_err(bad)?;
         let inputs = u_cols
             .iter()
             .enumerate()
