@@ -439,7 +439,7 @@ fn eval_and_simulate_accept_the_states_the_library_accepts() {
     ];
     for (qd, tangent) in cases {
         let library = furuta::state::State::for_model(
-            &Conventional::default(),
+            &Conventional::<f64>::default(),
             SVector::from(q),
             SVector::from(qd),
         )
