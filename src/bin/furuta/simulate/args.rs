@@ -5,6 +5,7 @@ use std::io::{self, Write};
 use std::path::PathBuf;
 
 use clap::{ArgGroup, Args, ValueEnum};
+pub use furuta::integrate::Span;
 
 use super::super::animate;
 use super::super::control::Weights;
@@ -29,10 +30,16 @@ pub enum Method {
 impl Method {
     /// The name `--integrator` takes.
     pub fn name(self) -> &'static str {
-        match self {
-            Method::Rk4 => "rk4",
-            Method::Lgvi => "lgvi",
-            Method::Dopri => "dopri",
+        furuta::integrate::Method::from(self).name()
+    }
+}
+
+impl From<Method> for furuta::integrate::Method {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Rk4 => Self::Rk4,
+            Method::Lgvi => Self::Lgvi,
+            Method::Dopri => Self::Dopri,
         }
     }
 }
@@ -123,15 +130,6 @@ pub struct SimulateArgs {
     pub limit: LimitArg,
     #[command(flatten)]
     pub weights: WeightArgs,
-}
-
-/// How long to run.
-#[derive(Clone, Copy, Debug)]
-pub enum Span {
-    /// `n` steps of `dt`.
-    Steps(usize),
-    /// Until a time.
-    Until(f64),
 }
 
 /// How a run is integrated: the method, its step and tolerance, and how long, with the end time

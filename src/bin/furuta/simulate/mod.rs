@@ -13,7 +13,7 @@ use std::cell::{Cell, RefCell};
 use std::io::{self, Write};
 use std::time::Instant;
 
-use furuta::integrate::{DormandPrince, FixedStep, Integrator, Lgvi, Rk4, Run};
+use furuta::integrate::{Plan, Run};
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::state::State;
@@ -24,78 +24,14 @@ use super::plot;
 use super::state::{self, Link};
 use super::{unknown_model, Failure};
 pub use args::SimulateArgs;
-use args::{Method, Schedule, Sim, Span};
+use args::{Schedule, Sim};
 use law::Law;
 use sink::Sink;
-
-/// Initial states within this of the manifold (per link) are used as given.
-const EXACT: f64 = 1e-9;
-/// Initial states within this of the manifold are projected onto it (with a note); farther ones
-/// are refused.
-const PROJECTABLE: f64 = 1e-3;
 
 /// Runs `simulate` with `args`.
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     let sim = Sim::parse(args)?;
     furuta::models::visit(&args.model, sim).ok_or_else(|| unknown_model(&args.model))?
-}
-
-/// The initial state: as given when it is on the manifold to [`EXACT`], projected onto it (with
-/// a note) within [`PROJECTABLE`], refused beyond.
-fn initial_state<const NQ: usize>(
-    manifolds: &'static [furuta::Manifold],
-    q: &[f64],
-    qd: &[f64],
-    links: &[Link],
-    notes: &mut Vec<String>,
-) -> Result<State<NQ>, Failure> {
-    let mut project = false;
-    for link in links {
-        let (qi, qdi) = (link.of(q), link.of(qd));
-        let n = state::norm(qi);
-        let off = (n - 1.0).abs();
-        if off.is_nan() || off > PROJECTABLE {
-            return Err(Failure::Usage(format!(
-                "--q0: link {} ({}) = {} has length {n}, not 1; give a unit vector",
-                link.number,
-                link.manifold.name(),
-                state::vector(qi)
-            )));
-        }
-        if off > EXACT {
-            notes.push(format!(
-                "q0 link {} had length {n}; normalized",
-                link.number
-            ));
-            project = true;
-        }
-        // Tangency relative to the link's speed, measured on the normalized link.
-        let d = state::dot(qi, qdi) / n;
-        if d.is_nan() || d.abs() > PROJECTABLE * state::norm(qdi).max(1.0) {
-            return Err(Failure::Usage(format!(
-                "--qdot0: link {} = {} is not tangent to q0 link {} = {} (their dot product is {d})",
-                link.number,
-                state::vector(qdi),
-                link.number,
-                state::vector(qi)
-            )));
-        }
-        if d.abs() > EXACT * state::norm(qdi).max(1.0) {
-            notes.push(format!(
-                "qdot0 link {} had a normal component {d:.3e}; removed",
-                link.number
-            ));
-            project = true;
-        }
-    }
-    let q = SVector::<f64, NQ>::from_column_slice(q);
-    let qd = SVector::<f64, NQ>::from_column_slice(qd);
-    let made = if project {
-        State::new_projected(manifolds, q, qd)
-    } else {
-        State::new(manifolds, q, qd)
-    };
-    made.map_err(|e| Failure::Usage(format!("--q0/--qdot0: {e}")))
 }
 
 impl Schedule {
@@ -112,32 +48,13 @@ impl Schedule {
         C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
         O: FnMut(f64, &State<NQ>),
     {
-        let dt = self.dt;
-        match (self.method, self.span) {
-            (Method::Rk4, Span::Steps(n)) => {
-                Rk4::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-            }
-            (Method::Rk4, Span::Until(t)) => {
-                Rk4::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-            }
-            (Method::Lgvi, Span::Steps(n)) => {
-                Lgvi::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-            }
-            (Method::Lgvi, Span::Until(t)) => {
-                Lgvi::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-            }
-            (Method::Dopri, _) => {
-                // A run whose step size collapses would write a row per step: stop it at a
-                // hundred times the steps of --dt instead of the library's 10⁸.
-                let expected = (self.t_end / dt).ceil().min(1e8) as usize;
-                let dopri = DormandPrince {
-                    h_max: dt,
-                    max_steps: expected.saturating_mul(100).clamp(1_000_000, 100_000_000),
-                    ..DormandPrince::new(self.tol, self.tol)
-                };
-                dopri.integrate_until(model, s0, 0.0, self.t_end, control, observer)
-            }
-        }
+        let plan = Plan {
+            method: self.method.into(),
+            dt: self.dt,
+            span: self.span,
+            tol: self.tol,
+        };
+        plan.integrate(model, s0, control, observer)
     }
 }
 
@@ -268,8 +185,8 @@ impl Visitor for Sim {
             }
             u
         };
-        let mut notes = Vec::new();
-        let s0: State<NQ> = initial_state(M::MANIFOLDS, &self.q0, &self.qd0, &links, &mut notes)?;
+        let (s0, notes): (State<NQ>, _) =
+            state::initial_state(M::MANIFOLDS, &self.q0, &self.qd0, "--").map_err(Failure::Usage)?;
         for text in &notes {
             note(text);
         }
