@@ -5,7 +5,8 @@
 use super::{Name, Scope, TExpr};
 use crate::errors::{msg, Ctxt};
 use crate::parse::ast::{BinOp, Expr, Extent};
-use crate::symbolic::poly::parse_decimal;
+use crate::parse::number::parse_decimal;
+use crate::symbolic::poly::fits_f64;
 use proc_macro2::Span;
 use std::fmt;
 
@@ -152,12 +153,6 @@ pub fn check_expr(
     })
 }
 
-/// True when `c` is zero or a finite, non-zero `f64` (so the generated code keeps its value).
-fn representable(c: &num_rational::BigRational) -> bool {
-    use num_traits::{ToPrimitive, Zero};
-    c.is_zero() || c.to_f64().is_some_and(|v| v.is_finite() && v != 0.0)
-}
-
 /// Describes a checked shape for messages.
 pub fn describe(shape: Option<(usize, usize)>) -> String {
     match shape {
@@ -206,7 +201,7 @@ impl Infer<'_> {
     fn walk(&mut self, e: &Expr) -> (Pre, Shape) {
         match e {
             Expr::Number { text, span } => match parse_decimal(text) {
-                Some(c) if representable(&c) => (Pre::Num(c), Shape::Scalar),
+                Some(c) if fits_f64(&c) => (Pre::Num(c), Shape::Scalar),
                 Some(_) => self.fail(*span, msg::number_out_of_range(text)),
                 None => self.fail(*span, msg::bad_number(text)),
             },

@@ -9,6 +9,7 @@ use super::names::Names;
 use crate::check::Manifold;
 use crate::mechanics::Mechanics;
 use crate::symbolic::graph::{Graph, Id, Node};
+use crate::symbolic::passes::factor;
 use crate::symbolic::poly::{Coeff, PMat, Poly, Sym};
 use num_traits::{One, Signed, ToPrimitive};
 use proc_macro2::{Ident, TokenStream};
@@ -107,7 +108,7 @@ impl<'n> Body<'n> {
 
     /// Adds polynomials to the function's graph; returns their roots.
     pub fn roots(&mut self, ps: &[&Poly]) -> Vec<Id> {
-        let ids: Vec<Id> = ps.iter().map(|p| self.g.from_poly(p)).collect();
+        let ids: Vec<Id> = ps.iter().map(|p| factor::build(&mut self.g, p)).collect();
         let mut seen = BTreeSet::new();
         for &id in &ids {
             self.count(id, &mut seen);
@@ -120,11 +121,7 @@ impl<'n> Body<'n> {
         if !seen.insert(id) {
             return;
         }
-        let ch: Vec<Id> = match self.g.node(id) {
-            Node::Add(c) | Node::Mul(c) => c.clone(),
-            Node::Pow(b, _) => vec![*b],
-            _ => vec![],
-        };
+        let ch: Vec<Id> = self.g.node(id).children().to_vec();
         for c in ch {
             *self.uses.entry(c).or_default() += 1;
             self.count(c, seen);

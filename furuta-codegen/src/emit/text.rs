@@ -4,6 +4,7 @@ use super::names::Names;
 use crate::check::Checked;
 use crate::mechanics::Mechanics;
 use crate::symbolic::graph::{Graph, Id, Node};
+use crate::symbolic::passes::factor;
 use crate::symbolic::poly::{PMat, Poly};
 use num_traits::{One, Signed};
 use std::fmt::Write;
@@ -25,7 +26,7 @@ struct Printer<'a> {
 
 impl Printer<'_> {
     fn poly(&mut self, p: &Poly) -> String {
-        let id = self.g.from_poly(p);
+        let id = factor::build(self.g, p);
         self.expr(id, 0)
     }
 

@@ -19,9 +19,8 @@
 use crate::check::{Checked, Manifold, RotationKind, TExpr};
 use crate::errors::{msg, Ctxt};
 use crate::parse::ast::BinOp;
-use crate::symbolic::passes::factor::fits_f64;
 use crate::symbolic::passes::manifold::{simplify, Identities, LinkSyms};
-use crate::symbolic::poly::{Coeff, PMat, Poly, Sym};
+use crate::symbolic::poly::{fits_f64, Coeff, PMat, Poly, Sym};
 
 /// The derived mechanics of a model.
 pub struct Mechanics {

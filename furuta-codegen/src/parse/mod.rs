@@ -2,6 +2,7 @@
 //! checker's business.
 
 pub mod ast;
+pub mod number;
 
 use ast::*;
 use proc_macro2::{Span, TokenStream, TokenTree};

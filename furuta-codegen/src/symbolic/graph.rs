@@ -5,7 +5,9 @@
 //! common-subexpression elimination is a matter of counting uses. Constructors canonicalise
 //! (flatten, fold constants, drop neutral elements, merge equal factors into powers, sort).
 
-use crate::symbolic::poly::{Coeff, Monomial, Poly, Sym};
+#[cfg(test)]
+use crate::symbolic::poly::Poly;
+use crate::symbolic::poly::{Coeff, Monomial, Sym};
 use num_traits::{One, Zero};
 use std::collections::HashMap;
 
@@ -35,6 +37,18 @@ pub enum Node {
     Pow(Id, u32),
 }
 
+impl Node {
+    /// The node's operands, in order (none for constants and symbols). Every walk over the
+    /// graph goes through this.
+    pub fn children(&self) -> &[Id] {
+        match self {
+            Node::Num(_) | Node::Sym(_) => &[],
+            Node::Add(ch) | Node::Mul(ch) => ch,
+            Node::Pow(b, _) => std::slice::from_ref(b),
+        }
+    }
+}
+
 /// The arena.
 #[derive(Default)]
 pub struct Graph {
@@ -52,6 +66,10 @@ impl Graph {
         if let Some(&id) = self.memo.get(&n) {
             return id;
         }
+        debug_assert!(
+            n.children().iter().all(|c| c.index() < self.nodes.len()),
+            "a node's children precede it in the arena"
+        );
         let id = Id(self.nodes.len() as u32);
         self.nodes.push(n.clone());
         self.memo.insert(n, id);
@@ -200,52 +218,6 @@ impl Graph {
         p
     }
 
-    /// Symbolic derivative of a node with respect to `s` (sum, product and power rules).
-    #[cfg(test)]
-    pub fn diff(&mut self, id: Id, s: Sym) -> Id {
-        let mut memo = HashMap::new();
-        self.diff_memo(id, s, &mut memo)
-    }
-
-    #[cfg(test)]
-    fn diff_memo(&mut self, id: Id, s: Sym, memo: &mut HashMap<Id, Id>) -> Id {
-        if let Some(&d) = memo.get(&id) {
-            return d;
-        }
-        let d = match self.node(id).clone() {
-            Node::Num(_) => self.num(Coeff::zero()),
-            Node::Sym(t) => self.num(if t == s { Coeff::one() } else { Coeff::zero() }),
-            Node::Add(ch) => {
-                let ds = ch.iter().map(|&c| self.diff_memo(c, s, memo)).collect();
-                self.add(ds)
-            }
-            Node::Mul(ch) => {
-                let mut terms = Vec::new();
-                for i in 0..ch.len() {
-                    let di = self.diff_memo(ch[i], s, memo);
-                    let mut f: Vec<Id> = ch.clone();
-                    f[i] = di;
-                    terms.push(self.mul(f));
-                }
-                self.add(terms)
-            }
-            Node::Pow(b, e) => {
-                let db = self.diff_memo(b, s, memo);
-                let k = self.num(crate::symbolic::poly::int(i64::from(e)));
-                let p = self.pow(b, e - 1);
-                self.mul(vec![k, p, db])
-            }
-        };
-        memo.insert(id, d);
-        d
-    }
-
-    /// Builds a polynomial into the graph in a factored (multivariate Horner) form; see
-    /// [`crate::symbolic::passes::factor`].
-    pub fn from_poly(&mut self, p: &Poly) -> Id {
-        crate::symbolic::passes::factor::build(self, p)
-    }
-
     /// The product `c · m` of a coefficient and a monomial.
     pub fn term(&mut self, m: &Monomial, c: &Coeff) -> Id {
         let mut f: Vec<Id> = m
@@ -295,23 +267,5 @@ mod tests {
         assert_eq!(g.node(z), &Node::Num(int(0)));
         let xx = g.mul(vec![x, x]);
         assert_eq!(g.node(xx), &Node::Pow(x, 2));
-    }
-
-    #[test]
-    fn graph_derivative_matches_polynomial_derivative() {
-        let mut g = Graph::new();
-        let x = Poly::sym(Sym::Q(0, 0));
-        let y = Poly::sym(Sym::Q(0, 1));
-        let m = Poly::sym(Sym::Param(0));
-        let p = x
-            .pow(3)
-            .mul(&m)
-            .add(&x.mul(&y).scale(&int(-5)))
-            .add(&y.pow(2));
-        let id = g.from_poly(&p);
-        for s in [Sym::Q(0, 0), Sym::Q(0, 1), Sym::Param(0), Sym::Qd(0, 0)] {
-            let d = g.diff(id, s);
-            assert_eq!(g.to_poly(d), p.diff(s), "d/d{s:?}");
-        }
     }
 }

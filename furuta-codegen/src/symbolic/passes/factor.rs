@@ -5,7 +5,7 @@
 //! Hash-consing in the graph then shares every repeated factor across all outputs.
 
 use crate::symbolic::graph::{Graph, Id};
-use crate::symbolic::poly::{Coeff, Monomial, Poly, Sym};
+use crate::symbolic::poly::{fits_f64, Coeff, Monomial, Poly, Sym};
 use num_bigint::BigInt;
 use num_traits::{One, Signed, Zero};
 use std::collections::BTreeMap;
@@ -53,12 +53,6 @@ pub fn content(p: &Poly) -> (Coeff, Monomial) {
         return (Coeff::one(), m);
     }
     (c, m)
-}
-
-/// True when `c` is zero or a finite, non-zero `f64`.
-pub fn fits_f64(c: &Coeff) -> bool {
-    use num_traits::ToPrimitive;
-    c.is_zero() || c.to_f64().is_some_and(|v| v.is_finite() && v != 0.0)
 }
 
 fn divide(p: &Poly, c: &Coeff, m: &Monomial) -> Poly {
@@ -163,15 +157,11 @@ mod tests {
     }
 
     fn constants(g: &Graph, id: Id, out: &mut Vec<Coeff>) {
-        match g.node(id) {
-            Node::Num(c) => out.push(c.clone()),
-            Node::Sym(_) => {}
-            Node::Pow(b, _) => constants(g, *b, out),
-            Node::Mul(ch) | Node::Add(ch) => {
-                for &c in ch {
-                    constants(g, c, out);
-                }
-            }
+        if let Node::Num(c) = g.node(id) {
+            out.push(c.clone());
+        }
+        for &c in g.node(id).children() {
+            constants(g, c, out);
         }
     }
 
