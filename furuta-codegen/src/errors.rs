@@ -1,6 +1,6 @@
 //! Error collection and every user-facing message in one table.
 //!
-//! Stages push spanned errors into a [`Ctxt`]; the pipeline stops between stages when any were
+//! Stages push spanned errors into a [`Diagnostics`]; the pipeline stops between stages when any were
 //! collected, so the user sees every mistake of a stage at once and no follow-on errors.
 
 use crate::parse::ast::Extent;
@@ -9,14 +9,14 @@ use std::fmt::Display;
 
 /// Collects errors.
 #[derive(Default)]
-pub struct Ctxt {
+pub struct Diagnostics {
     errors: Vec<syn::Error>,
 }
 
-impl Ctxt {
+impl Diagnostics {
     /// A new, empty collection.
     pub fn new() -> Self {
-        Ctxt::default()
+        Diagnostics::default()
     }
 
     /// Records an error at `span`.
@@ -275,6 +275,108 @@ pub mod msg {
     /// The message for: nonpositive mass.
     pub fn nonpositive_mass(n: impl Display) -> String {
         format!("the mass of `{n}` is not positive with the default parameters")
+    }
+
+    // ----- syntax (stage 1) -----
+
+    /// The message for: a non-doc attribute on an item of the model.
+    pub fn attribute_not_doc() -> &'static str {
+        "only doc comments may be written on the items of a model (the parameters, links, masses, bodies, definitions, friction, motors and torques); other attributes would be dropped or change the generated code"
+    }
+    /// The message for: a number with a suffix.
+    pub fn number_suffix(suffix: &str) -> String {
+        format!("number suffixes are not allowed (`{suffix}`): the DSL reads every number exactly, and the generated code chooses its type")
+    }
+    /// The message for: a parameter's default that is not a number.
+    pub fn default_not_number() -> &'static str {
+        "a parameter's default must be a number"
+    }
+    /// The message for: a literal that is not a number in an expression.
+    pub fn expected_number() -> &'static str {
+        "expected a number"
+    }
+    /// The message for: the runtime path missing.
+    pub fn expected_runtime_path() -> &'static str {
+        "expected the runtime path followed by `;`"
+    }
+    /// The message for: no `model` keyword.
+    pub fn expected_model() -> &'static str {
+        "expected `model Name { … }`"
+    }
+    /// The message for: tokens after the model.
+    pub fn tokens_after_model() -> &'static str {
+        "unexpected tokens after the model; one model per `pendulum!`"
+    }
+    /// The message for: a mass without `at`.
+    pub fn expected_mass_position() -> &'static str {
+        "expected `at` and the mass's position"
+    }
+    /// The message for: a body without `at`.
+    pub fn expected_body_position() -> &'static str {
+        "expected `at` and the body's centre of mass"
+    }
+    /// The message for: a torque or motor without `on`.
+    pub fn expected_link_after_on() -> &'static str {
+        "expected `on` and a link name"
+    }
+    /// The message for: friction without `on`.
+    pub fn expected_damped_link() -> &'static str {
+        "expected `on` and the link whose joint is damped"
+    }
+    /// The message for: a body's axes without `[`.
+    pub fn expected_axes() -> &'static str {
+        "expected `[` and the three axes of the body"
+    }
+    /// The message for: a body's moments without `[`.
+    pub fn expected_moments() -> &'static str {
+        "expected `[` and the three principal moments of inertia"
+    }
+    /// The message for: axes without `inertia`.
+    pub fn expected_frame_inertia() -> &'static str {
+        "expected `inertia [Ja, Jb, Jc]` after the axes"
+    }
+    /// The message for: an axis without `inertia`.
+    pub fn expected_axis_inertia() -> &'static str {
+        "expected `inertia J` (the transverse moment) after the axis"
+    }
+    /// The message for: a body without axes.
+    pub fn expected_rotation() -> &'static str {
+        "expected `axes [a, b, c] inertia [Ja, Jb, Jc]` or `axis u inertia J` after the centre of mass (a body without rotational inertia is a point mass: declare it in `masses`)"
+    }
+    /// The message for: a definition without `=`.
+    pub fn expected_definition() -> &'static str {
+        "expected `=` and the definition's expression"
+    }
+    /// The message for: a motor without constants.
+    pub fn expected_motor_constants() -> &'static str {
+        "expected the motor's constants `(kt = …, km = …, Rm = …)` after the link"
+    }
+    /// The message for: division.
+    pub fn division() -> &'static str {
+        "division is not part of the position language; write the factor as a product (e.g. `0.5 * L2`)"
+    }
+    /// The message for: `^` without `T`.
+    pub fn expected_transpose() -> &'static str {
+        "expected `T` after `^` (transpose)"
+    }
+    /// The message for: an unclosed parenthesis.
+    pub fn expected_close_paren() -> &'static str {
+        "expected `)`"
+    }
+    /// The message for: no operand.
+    pub fn expected_primary() -> &'static str {
+        "expected a number, a name or `(`"
+    }
+
+    // ----- the pipeline -----
+
+    /// The message for: a model the checker could not check, without a reported cause.
+    pub fn not_checked() -> &'static str {
+        "the model could not be checked"
+    }
+    /// The message for: mechanics that could not be derived, without a reported cause.
+    pub fn not_derived() -> &'static str {
+        "the mechanics could not be derived"
     }
 }
 

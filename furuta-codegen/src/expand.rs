@@ -1,6 +1,6 @@
-//! The pipeline: parse → check → derive → emit, stopping at the first stage with errors.
+//! The pipeline: parse → check → mechanics → emit, stopping at the first stage with errors.
 
-use crate::errors::Ctxt;
+use crate::errors::{msg, Diagnostics};
 use crate::{check, emit, mechanics, parse};
 use proc_macro2::TokenStream;
 
@@ -68,24 +68,21 @@ fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
         params,
     };
     let name = Some(fallback);
-    let mut cx = Ctxt::new();
+    let mut cx = Diagnostics::new();
     let checked = check::check(model, &mut cx);
     cx.check().map_err(|e| (name.clone(), e))?;
     let checked = checked.ok_or_else(|| {
         (
             name.clone(),
-            syn::Error::new(
-                proc_macro2::Span::call_site(),
-                "the model could not be checked",
-            ),
+            syn::Error::new(proc_macro2::Span::call_site(), msg::not_checked()),
         )
     })?;
-    let mech = mechanics::derive(&checked, &mut cx);
+    let mech = mechanics::build(&checked, &mut cx);
     cx.check().map_err(|e| (name.clone(), e))?;
     let mech = mech.ok_or_else(|| {
         (
             name.clone(),
-            syn::Error::new(checked.name.span(), "the mechanics could not be derived"),
+            syn::Error::new(checked.name.span(), msg::not_derived()),
         )
     })?;
     let names = emit::names::Names::new(&checked);

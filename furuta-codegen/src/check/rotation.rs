@@ -6,7 +6,7 @@
 //! ([`crate::symbolic::passes::manifold::normal_form`]). No sampling, no tolerance.
 
 use super::TExpr;
-use crate::errors::{msg, Ctxt};
+use crate::errors::{msg, Diagnostics};
 use crate::mechanics::lower;
 use crate::parse::ast::Extent;
 use crate::symbolic::passes::manifold::{normal_form, LinkSyms};
@@ -21,7 +21,7 @@ pub fn prove_rotation(
     axes: &[TExpr],
     links: &[LinkSyms],
     extent: Extent,
-    cx: &mut Ctxt,
+    cx: &mut Diagnostics,
 ) -> bool {
     let cols: Vec<PMat> = axes.iter().map(|a| lower(a, links)).collect();
     for i in 0..3 {
@@ -57,7 +57,7 @@ pub fn prove_unit(
     axis: &TExpr,
     links: &[LinkSyms],
     extent: Extent,
-    cx: &mut Ctxt,
+    cx: &mut Diagnostics,
 ) -> bool {
     let u = lower(axis, links);
     if normal_form(&u.dot(&u).sub(&Poly::int(1)), links).is_zero() {
@@ -75,7 +75,7 @@ pub fn check_triangle(
     moments: &[TExpr],
     defaults: &[f64],
     span: Span,
-    cx: &mut Ctxt,
+    cx: &mut Diagnostics,
 ) -> bool {
     let values: Vec<f64> = moments
         .iter()

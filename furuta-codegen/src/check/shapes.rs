@@ -2,8 +2,8 @@
 //! matrix (vectors are `n × 1`). `eᵢ` and `I` take their dimension from context, found by
 //! unification; an unresolved or out-of-range dimension is an error at the user's token.
 
-use super::{Name, Scope, TExpr};
-use crate::errors::{msg, Ctxt};
+use super::{FixedMatrix, Name, Scope, TExpr};
+use crate::errors::{msg, Diagnostics};
 use crate::parse::ast::{BinOp, Expr, Extent};
 use crate::parse::number::parse_decimal;
 use crate::symbolic::poly::fits_f64;
@@ -87,7 +87,7 @@ enum Pre {
     Num(num_rational::BigRational),
     Param(usize),
     Link(usize),
-    Fixed(&'static str),
+    Fixed(FixedMatrix),
     Basis {
         index: usize,
         dim: DimId,
@@ -121,7 +121,7 @@ pub fn check_expr(
     e: &Expr,
     scope: &Scope,
     expect: Option<(usize, usize)>,
-    cx: &mut Ctxt,
+    cx: &mut Diagnostics,
 ) -> Option<Typed> {
     let mut inf = Infer {
         dims: Dims::default(),
@@ -163,7 +163,7 @@ pub fn describe(shape: Option<(usize, usize)>) -> String {
 
 struct Infer<'a> {
     dims: Dims,
-    cx: &'a mut Ctxt,
+    cx: &'a mut Diagnostics,
     scope: &'a Scope,
     failed: bool,
 }
@@ -227,11 +227,15 @@ impl Infer<'_> {
                             self.fail(id.span(), msg::used_before_definition(&s))
                         }
                     },
-                    Some(Name::Mass) | Some(Name::Torque) | None => match s.as_str() {
-                        "C" => (Pre::Fixed("C"), self.mat(3, 2)),
-                        "D" => (Pre::Fixed("D"), self.mat(3, 2)),
-                        "S" => (Pre::Fixed("S"), self.mat(2, 2)),
-                        "I" => {
+                    Some(Name::Mass) | Some(Name::Torque) | None => match (
+                        FixedMatrix::from_name(&s),
+                        s.as_str(),
+                    ) {
+                        (Some(f), _) => {
+                            let (r, c) = f.shape();
+                            (Pre::Fixed(f), self.mat(r, c))
+                        }
+                        (None, "I") => {
                             let d = self.dims.var();
                             (
                                 Pre::Identity {
@@ -271,6 +275,10 @@ impl Infer<'_> {
                     return self.fail(name.span(), msg::hat_not_function(name));
                 }
                 let (p, s) = self.walk(arg);
+                if self.failed {
+                    // The argument's own error is the one to read.
+                    return (Pre::Bad, Shape::Scalar);
+                }
                 match s {
                     Shape::Mat(r, c) => {
                         let (k3, k1) = (self.dims.known(3), self.dims.known(1));

@@ -79,7 +79,7 @@ pub fn emit(
     let names = Names::new(m);
     let nq: usize = mech.links.iter().map(|l| l.q.len()).sum();
     let nu = m.torques.len() + m.motors.len();
-    let dof: usize = mech.manifolds.iter().map(|x| x.dof()).sum();
+    let dof: usize = mech.manifolds.iter().map(|x| x.dim()).sum();
     let offsets: Vec<usize> = mech
         .links
         .iter()

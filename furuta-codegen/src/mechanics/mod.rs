@@ -16,8 +16,8 @@
 //! block becomes `μ I`: the spherical unknowns decouple from each other. The system is solved
 //! numerically (straight-line LDLᵀ) in the generated code, never inverted symbolically.
 
-use crate::check::{Checked, Manifold, RotationKind, TExpr};
-use crate::errors::{msg, Ctxt};
+use crate::check::{Checked, FixedMatrix, Manifold, RotationKind, TExpr};
+use crate::errors::{msg, Diagnostics};
 use crate::parse::ast::BinOp;
 use crate::symbolic::passes::manifold::{simplify, Identities, LinkSyms};
 use crate::symbolic::poly::{fits_f64, Coeff, PMat, Poly, Sym};
@@ -62,11 +62,13 @@ pub struct Reduced {
     pub c: PMat,
 }
 
-fn fixed(name: &str) -> PMat {
-    match name {
-        "C" => PMat::from_ints(3, 2, &[1, 0, 0, 1, 0, 0]),
-        "D" => PMat::from_ints(3, 2, &[0, 0, 0, 0, 0, 1]),
-        _ => PMat::from_ints(2, 2, &[0, -1, 1, 0]),
+/// The entries of a fixed matrix.
+pub fn fixed(f: FixedMatrix) -> PMat {
+    let (r, c) = f.shape();
+    match f {
+        FixedMatrix::C => PMat::from_ints(r, c, &[1, 0, 0, 1, 0, 0]),
+        FixedMatrix::D => PMat::from_ints(r, c, &[0, 0, 0, 0, 0, 1]),
+        FixedMatrix::S => PMat::from_ints(r, c, &[0, -1, 1, 0]),
     }
 }
 
@@ -97,7 +99,7 @@ pub fn lower(e: &TExpr, links: &[LinkSyms]) -> PMat {
         TExpr::Num(c) => PMat::scalar(Poly::constant(c.clone())),
         TExpr::Param(i) => PMat::scalar(Poly::sym(Sym::Param(*i as u16))),
         TExpr::Link(i) => PMat::column(links[*i].q.iter().map(|&s| Poly::sym(s)).collect()),
-        TExpr::Fixed(n) => fixed(n),
+        TExpr::Fixed(f) => fixed(*f),
         TExpr::Basis { index, dim } => {
             let mut v = PMat::zeros(*dim, 1);
             *v.at_mut(index - 1, 0) = Poly::int(1);
@@ -200,13 +202,13 @@ fn axis_points(m: &Checked, links: &[LinkSyms]) -> Vec<(Poly, PMat, usize)> {
 
 /// `ω_i = (S q_i)ᵀ q̇_i`, the rate of an S¹ link's own coordinate.
 fn rate(link: &LinkSyms) -> Poly {
-    let sq = fixed("S").mul(&column(&link.q));
+    let sq = fixed(FixedMatrix::S).mul(&column(&link.q));
     sq.dot(&column(&link.qd))
 }
 
 /// Derives the mechanics; reports model-level errors (fixed masses, massless links, a mass
 /// matrix singular everywhere).
-pub fn derive(m: &Checked, cx: &mut Ctxt) -> Option<Mechanics> {
+pub fn build(m: &Checked, cx: &mut Diagnostics) -> Option<Mechanics> {
     let links = link_symbols(&m.links.iter().map(|l| l.manifold).collect::<Vec<_>>());
     let manifolds: Vec<Manifold> = m.links.iter().map(|l| l.manifold).collect();
     let nl = links.len();
@@ -340,13 +342,13 @@ pub fn derive(m: &Checked, cx: &mut Ctxt) -> Option<Mechanics> {
         .collect();
     let mut tau: Vec<PMat> = links.iter().map(|l| PMat::zeros(l.q.len(), 1)).collect();
     for (k, t) in m.torques.iter().enumerate() {
-        let sq = fixed("S").mul(&column(&links[t.link].q));
+        let sq = fixed(FixedMatrix::S).mul(&column(&links[t.link].q));
         tau[t.link] = tau[t.link].add(&sq.scale(&Poly::sym(Sym::Input(k as u16))));
     }
     // Motors: kt (V − km ω) / Rm about the vertical axis, the voltages after the torques.
     for (k, mo) in m.motors.iter().enumerate() {
         let link = &links[mo.link];
-        let sq = fixed("S").mul(&column(&link.q));
+        let sq = fixed(FixedMatrix::S).mul(&column(&link.q));
         let v = Poly::sym(Sym::Input((m.torques.len() + k) as u16));
         let kt = lower(&mo.kt, &links).data.remove(0);
         let km = lower(&mo.km, &links).data.remove(0);
@@ -360,7 +362,7 @@ pub fn derive(m: &Checked, cx: &mut Ctxt) -> Option<Mechanics> {
         let link = &links[f.link];
         let b = lower(&f.coefficient, &links).data.remove(0);
         let force = match manifolds[f.link] {
-            Manifold::S1 => fixed("S")
+            Manifold::S1 => fixed(FixedMatrix::S)
                 .mul(&column(&link.q))
                 .scale(&b.mul(&rate(link)).neg()),
             Manifold::S2 => column(&link.qd).scale(&b.neg()),
@@ -393,7 +395,7 @@ pub fn derive(m: &Checked, cx: &mut Ctxt) -> Option<Mechanics> {
         .map(|i| {
             let q = column(&links[i].q);
             match manifolds[i] {
-                Manifold::S1 => fixed("S").mul(&q),
+                Manifold::S1 => fixed(FixedMatrix::S).mul(&q),
                 Manifold::S2 => hat(&q).map(Poly::neg),
             }
         })
@@ -467,7 +469,7 @@ pub fn derive(m: &Checked, cx: &mut Ctxt) -> Option<Mechanics> {
 
 /// Rejects derived forms with a coefficient that `f64`, in which the generated code computes,
 /// cannot hold (e.g. from `1e200 * 1e200`): its literal would be infinite or vanish.
-fn check_coefficients(m: &Checked, mech: &Mechanics, cx: &mut Ctxt) {
+fn check_coefficients(m: &Checked, mech: &Mechanics, cx: &mut Diagnostics) {
     let mats = mech
         .positions
         .iter()
@@ -508,7 +510,7 @@ impl Lcg {
 
 /// Rejects models whose mass matrix is singular at random configurations (with the default
 /// parameters), and masses that are not positive there.
-fn check_regular(m: &Checked, mech: &Mechanics, cx: &mut Ctxt) {
+fn check_regular(m: &Checked, mech: &Mechanics, cx: &mut Diagnostics) {
     let mut rng = Lcg(0x5eed_f00d);
     let params: Vec<f64> = m.params.iter().map(|p| p.default).collect();
     for (a, mv) in mech.mass_values.iter().enumerate() {

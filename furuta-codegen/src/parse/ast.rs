@@ -42,6 +42,8 @@ pub enum Section {
 /// `r2 = (e1^T * q2) * C * S * q1 + (e2^T * q2) * e3`: a name for an expression, usable in the
 /// sections after it (and in later definitions) as if written out.
 pub struct Definition {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// The expression it stands for.
@@ -51,7 +53,7 @@ pub struct Definition {
 /// `m1: mass = 0.3`
 pub struct Parameter {
     /// Doc comments.
-    pub attrs: Vec<Attribute>,
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// Its kind (`mass`, `length`, `real`).
@@ -64,6 +66,8 @@ pub struct Parameter {
 
 /// `q1: S1` (doc comments allowed, for the reader of the model file)
 pub struct Link {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// Its manifold (`S1`, `S2`).
@@ -72,6 +76,8 @@ pub struct Link {
 
 /// `tip: m1 at L1 * C * q1`
 pub struct Mass {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// Its mass.
@@ -82,6 +88,8 @@ pub struct Mass {
 
 /// `u on q1`
 pub struct Torque {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// The link it acts on.
@@ -91,6 +99,8 @@ pub struct Torque {
 /// `arm: m1 at l1 * C * q1 axes [C * q1, C * S * q1, e3] inertia [0, J1, J1]`, or an
 /// axisymmetric body `rod: m at l * q axis q inertia J`.
 pub struct Body {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// Its name.
     pub name: Ident,
     /// Its mass.
@@ -131,6 +141,8 @@ pub enum BodyRotation {
 
 /// `b1 on q1`: viscous friction on a joint.
 pub struct Friction {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// The damping coefficient.
     pub coefficient: Expr,
     /// The link whose joint it damps.
@@ -139,6 +151,8 @@ pub struct Friction {
 
 /// `V on q1 (kt = kt, km = km, Rm = Rm)`: a voltage input driving a DC motor on an S¹ link.
 pub struct Motor {
+    /// Doc comments.
+    pub docs: Vec<Attribute>,
     /// The input's name.
     pub name: Ident,
     /// The link it drives.

@@ -4,6 +4,7 @@
 pub mod ast;
 pub mod number;
 
+use crate::errors::msg;
 use ast::*;
 use proc_macro2::{Span, TokenStream, TokenTree};
 use syn::parse::{Parse, ParseStream};
@@ -64,7 +65,7 @@ impl Parse for Model {
         let mut krate = TokenStream::new();
         loop {
             if input.is_empty() {
-                return Err(input.error("expected the runtime path followed by `;`"));
+                return Err(input.error(msg::expected_runtime_path()));
             }
             if input.peek(Token![;]) {
                 input.parse::<Token![;]>()?;
@@ -77,7 +78,7 @@ impl Parse for Model {
         let vis: Visibility = input.parse()?;
         input
             .parse::<kw::model>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `model Name { … }`"))?;
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_model()))?;
         let name: Ident = input.parse()?;
         let body;
         braced!(body in input);
@@ -87,7 +88,7 @@ impl Parse for Model {
             sections.push((span, body.parse()?));
         }
         if !input.is_empty() {
-            return Err(input.error("unexpected tokens after the model; one model per `pendulum!`"));
+            return Err(input.error(msg::tokens_after_model()));
         }
         Ok(Model {
             krate,
@@ -97,6 +98,18 @@ impl Parse for Model {
             sections,
         })
     }
+}
+
+/// The doc comments before an item; any other attribute is refused at its span (it would be
+/// dropped, or pasted where it could remove code the generated methods read).
+fn doc_comments(input: ParseStream) -> syn::Result<Vec<Attribute>> {
+    let attrs = input.call(Attribute::parse_outer)?;
+    for a in &attrs {
+        if !a.path().is_ident("doc") {
+            return Err(syn::Error::new_spanned(a, msg::attribute_not_doc()));
+        }
+    }
+    Ok(attrs)
 }
 
 fn braced_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
@@ -146,25 +159,18 @@ impl Parse for Section {
 
 impl Parse for Parameter {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        let attrs = input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let kind: Ident = input.parse()?;
         input.parse::<Token![=]>()?;
         let neg = input.parse::<Option<Token![-]>>()?;
-        let lit: syn::Lit = input.parse()?;
-        let (value, span) = match &lit {
-            syn::Lit::Float(f) => (f.base10_parse::<f64>()?, f.span()),
-            syn::Lit::Int(i) => (i.base10_parse::<f64>()?, i.span()),
-            other => {
-                return Err(syn::Error::new(
-                    other.span(),
-                    "a parameter's default must be a number",
-                ))
-            }
-        };
+        let (text, span) = number(input, msg::default_not_number())?;
+        // The digits of a Rust literal (suffix refused) always read as an `f64` (∞ when too
+        // large, reported by the checker).
+        let value: f64 = text.parse().unwrap_or(f64::NAN);
         Ok(Parameter {
-            attrs,
+            docs,
             name,
             kind,
             default: if neg.is_some() { -value } else { value },
@@ -175,25 +181,30 @@ impl Parse for Parameter {
 
 impl Parse for Link {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let manifold: Ident = input.parse()?;
-        Ok(Link { name, manifold })
+        Ok(Link {
+            docs,
+            name,
+            manifold,
+        })
     }
 }
 
 impl Parse for Mass {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
         input
             .parse::<kw::at>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `at` and the mass's position"))?;
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_mass_position()))?;
         let position = parse_expr(input)?;
         Ok(Mass {
+            docs,
             name,
             mass,
             position,
@@ -203,20 +214,24 @@ impl Parse for Mass {
 
 impl Parse for Torque {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input
             .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `on` and a link name"))?;
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_link_after_on()))?;
         let link: Ident = input.parse()?;
-        Ok(Torque { name, link })
+        Ok(Torque {
+            docs,
+            name,
+            link,
+        })
     }
 }
 
-/// `[e, e, …]`: the expressions and the bracket's span.
-fn bracketed_exprs(input: ParseStream, what: &str) -> syn::Result<(Vec<Expr>, Span)> {
+/// `[e, e, …]`: the expressions and the bracket's span; `missing` is the message without `[`.
+fn bracketed_exprs(input: ParseStream, missing: &str) -> syn::Result<(Vec<Expr>, Span)> {
     if !input.peek(syn::token::Bracket) {
-        return Err(input.error(format!("expected `[` and the {what}")));
+        return Err(input.error(missing));
     }
     let content;
     let bracket = syn::bracketed!(content in input);
@@ -226,22 +241,22 @@ fn bracketed_exprs(input: ParseStream, what: &str) -> syn::Result<(Vec<Expr>, Sp
 
 impl Parse for Body {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
         input.parse::<kw::at>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `at` and the body's centre of mass")
+            syn::Error::new(e.span(), msg::expected_body_position())
         })?;
         let position = parse_expr(input)?;
         let rotation = if input.peek(kw::axes) {
             let keyword = input.parse::<kw::axes>()?.span;
-            let (axes, axes_span) = bracketed_exprs(input, "three axes of the body")?;
+            let (axes, axes_span) = bracketed_exprs(input, msg::expected_axes())?;
             input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(e.span(), "expected `inertia [Ja, Jb, Jc]` after the axes")
+                syn::Error::new(e.span(), msg::expected_frame_inertia())
             })?;
             let (moments, moments_span) =
-                bracketed_exprs(input, "three principal moments of inertia")?;
+                bracketed_exprs(input, msg::expected_moments())?;
             BodyRotation::Frame {
                 keyword,
                 axes,
@@ -253,10 +268,7 @@ impl Parse for Body {
             let keyword = input.parse::<kw::axis>()?.span;
             let axis = parse_expr(input)?;
             input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(
-                    e.span(),
-                    "expected `inertia J` (the transverse moment) after the axis",
-                )
+                syn::Error::new(e.span(), msg::expected_axis_inertia())
             })?;
             let moment = parse_expr(input)?;
             BodyRotation::Axis {
@@ -265,11 +277,10 @@ impl Parse for Body {
                 moment,
             }
         } else {
-            return Err(input.error(
-                "expected `axes [a, b, c] inertia [Ja, Jb, Jc]` or `axis u inertia J` after the centre of mass (a body without rotational inertia is a point mass: declare it in `masses`)",
-            ));
+            return Err(input.error(msg::expected_rotation()));
         };
         Ok(Body {
+            docs,
             name,
             mass,
             position,
@@ -280,40 +291,46 @@ impl Parse for Body {
 
 impl Parse for Definition {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![=]>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `=` and the definition's expression")
+            syn::Error::new(e.span(), msg::expected_definition())
         })?;
         let value = parse_expr(input)?;
-        Ok(Definition { name, value })
+        Ok(Definition {
+            docs,
+            name,
+            value,
+        })
     }
 }
 
 impl Parse for Friction {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let coefficient = parse_expr(input)?;
         input.parse::<kw::on>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `on` and the link whose joint is damped")
+            syn::Error::new(e.span(), msg::expected_damped_link())
         })?;
         let link: Ident = input.parse()?;
-        Ok(Friction { coefficient, link })
+        Ok(Friction {
+            docs,
+            coefficient,
+            link,
+        })
     }
 }
 
 impl Parse for Motor {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input
             .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `on` and a link name"))?;
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_link_after_on()))?;
         let link: Ident = input.parse()?;
         if !input.peek(syn::token::Paren) {
-            return Err(input.error(
-                "expected the motor's constants `(kt = …, km = …, Rm = …)` after the link",
-            ));
+            return Err(input.error(msg::expected_motor_constants()));
         }
         let content;
         let paren = parenthesized!(content in input);
@@ -324,12 +341,29 @@ impl Parse for Motor {
         };
         let items = Punctuated::<(Ident, Expr), Token![,]>::parse_terminated_with(&content, pair)?;
         Ok(Motor {
+            docs,
             name,
             link,
             constants: items.into_iter().collect(),
             paren: paren.span.join(),
         })
     }
+}
+
+/// A number literal: its decimal digits as written (underscores dropped) and its span. The
+/// same rule holds wherever a number is written: a suffix (`1.0f32`, `2u8`) is refused, and
+/// any other literal is refused with `not_number`.
+fn number(input: ParseStream, not_number: &str) -> syn::Result<(String, Span)> {
+    let lit: syn::Lit = input.parse()?;
+    let (digits, suffix) = match &lit {
+        syn::Lit::Float(f) => (f.base10_digits(), f.suffix()),
+        syn::Lit::Int(i) => (i.base10_digits(), i.suffix()),
+        other => return Err(syn::Error::new(other.span(), not_number)),
+    };
+    if !suffix.is_empty() {
+        return Err(syn::Error::new(lit.span(), msg::number_suffix(suffix)));
+    }
+    Ok((digits.to_string(), lit.span()))
 }
 
 // ----- expressions -----------------------------------------------------------------------------
@@ -382,9 +416,7 @@ fn parse_term(input: ParseStream) -> syn::Result<Expr> {
         };
     }
     if input.peek(Token![/]) {
-        return Err(input.error(
-            "division is not part of the position language; write the factor as a product (e.g. `0.5 * L2`)",
-        ));
+        return Err(input.error(msg::division()));
     }
     Ok(lhs)
 }
@@ -405,7 +437,7 @@ fn parse_unary(input: ParseStream) -> syn::Result<Expr> {
         input.parse::<Token![^]>()?;
         let t = input
             .parse::<kw::T>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `T` after `^` (transpose)"))?;
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_transpose()))?;
         e = Expr::Transpose {
             span,
             t: t.span,
@@ -421,7 +453,7 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         let paren = parenthesized!(content in input);
         let e = parse_expr(&content)?;
         if !content.is_empty() {
-            return Err(content.error("expected `)`"));
+            return Err(content.error(msg::expected_close_paren()));
         }
         return Ok(Expr::Paren {
             span: paren.span.join(),
@@ -429,28 +461,8 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         });
     }
     if input.peek(syn::Lit) {
-        let lit: syn::Lit = input.parse()?;
-        return match lit {
-            syn::Lit::Float(f) => {
-                if !f.suffix().is_empty() {
-                    return Err(syn::Error::new(f.span(), "number suffixes are not allowed"));
-                }
-                Ok(Expr::Number {
-                    text: f.base10_digits().to_string(),
-                    span: f.span(),
-                })
-            }
-            syn::Lit::Int(i) => {
-                if !i.suffix().is_empty() {
-                    return Err(syn::Error::new(i.span(), "number suffixes are not allowed"));
-                }
-                Ok(Expr::Number {
-                    text: i.base10_digits().to_string(),
-                    span: i.span(),
-                })
-            }
-            other => Err(syn::Error::new(other.span(), "expected a number")),
-        };
+        let (text, span) = number(input, msg::expected_number())?;
+        return Ok(Expr::Number { text, span });
     }
     if input.peek(Ident) {
         let name: Ident = input.parse()?;
@@ -459,7 +471,7 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
             let paren = parenthesized!(content in input);
             let arg = parse_expr(&content)?;
             if !content.is_empty() {
-                return Err(content.error("expected `)`"));
+                return Err(content.error(msg::expected_close_paren()));
             }
             return Ok(Expr::Hat {
                 name,
@@ -469,5 +481,5 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         }
         return Ok(Expr::Name(name));
     }
-    Err(input.error("expected a number, a name or `(`"))
+    Err(input.error(msg::expected_primary()))
 }
