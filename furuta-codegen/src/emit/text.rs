@@ -1,7 +1,8 @@
 //! The derived forms as plain text and as LaTeX.
 
 use super::names::Names;
-use crate::check::Checked;
+use crate::check::{Checked, Manifold, RotationKind};
+use crate::mechanics::lower;
 use crate::mechanics::Mechanics;
 use crate::symbolic::graph::{Graph, Id, Node};
 use crate::symbolic::passes::factor;
@@ -173,235 +174,290 @@ impl Printer<'_> {
 /// Renders every derived form of a model.
 pub fn render(m: &Checked, mech: &Mechanics, names: &Names, style: Style) -> String {
     let mut g = Graph::new();
-    let mut p = Printer {
-        g: &mut g,
-        names,
-        style,
+    let mut r = Render {
+        p: Printer {
+            g: &mut g,
+            names,
+            style,
+        },
+        m,
+        mech,
+        out: String::new(),
     };
-    let mut out = String::new();
-    let nl = mech.links.len();
-    let link_tex = |i: usize| names.latex_link(i);
-    let manifold = mech
-        .manifolds
-        .iter()
-        .map(|m| m.name())
-        .collect::<Vec<_>>()
-        .join(" x ");
-    // Writing to a String cannot fail; results are ignored.
-    let line = |out: &mut String, lhs: String, rhs: String| match style {
-        Style::Text => {
-            let _ = writeln!(out, "{lhs} = {rhs}");
-        }
-        Style::Latex => {
-            let _ = writeln!(out, "{lhs} &= {rhs} \\\\");
-        }
-    };
+    r.header();
+    r.positions();
+    r.rotations();
+    r.energies();
+    r.blocks_and_forces();
+    r.equations_of_motion();
+    r.forward_dynamics();
+    r.footer();
     match style {
-        Style::Text => {
-            let _ = writeln!(out, "model {} on {manifold}", m.name);
-            for (i, l) in m.links.iter().enumerate() {
-                let comps: Vec<String> = mech.links[i].q.iter().map(|&s| names.plain(s)).collect();
-                let _ = writeln!(
-                    out,
-                    "link {} in {} = ({})",
-                    l.name,
-                    l.manifold.name(),
-                    comps.join(", ")
-                );
-            }
-        }
-        Style::Latex => {
-            let _ = writeln!(out, "\\begin{{aligned}}");
-        }
+        Style::Text => r.out,
+        Style::Latex => accents_on_base(&r.out),
     }
-    for (a, x) in mech.positions.iter().enumerate() {
-        let name = m.masses[a].name.to_string();
-        let lhs = match style {
-            Style::Text => format!("x_{name}"),
-            Style::Latex => format!("x_{{\\mathrm{{{}}}}}", name.replace('_', "\\_")),
+}
+
+/// The rendering of one model in one style: the printer, the model and the text so far.
+/// Writing to a `String` cannot fail; the `fmt::Result`s are ignored.
+struct Render<'a> {
+    p: Printer<'a>,
+    m: &'a Checked,
+    mech: &'a Mechanics,
+    out: String,
+}
+
+impl Render<'_> {
+    fn style(&self) -> Style {
+        self.p.style
+    }
+
+    /// `lhs = rhs` (an aligned row in LaTeX).
+    fn line(&mut self, lhs: &str, rhs: &str) {
+        let _ = match self.style() {
+            Style::Text => writeln!(self.out, "{lhs} = {rhs}"),
+            Style::Latex => writeln!(self.out, "{lhs} &= {rhs} \\\\"),
         };
-        let rhs = p.matrix(x);
-        line(&mut out, lhs, rhs);
     }
-    for r in &m.rotations {
-        let name = r.name.to_string();
-        let tex = name.replace('_', "\\_");
-        let (lhs, mat) = match &r.kind {
-            crate::check::RotationKind::Frame { axes, .. } => {
-                let cols: Vec<PMat> = axes
-                    .iter()
-                    .map(|a| crate::mechanics::lower(a, &mech.links))
-                    .collect();
-                let mut rm = PMat::zeros(3, 3);
-                for (j, c) in cols.iter().enumerate() {
-                    for i in 0..3 {
-                        *rm.at_mut(i, j) = c.at(i, 0).clone();
-                    }
-                }
-                let lhs = match style {
-                    Style::Text => format!("R_{name}"),
-                    Style::Latex => format!("R_{{\\mathrm{{{tex}}}}}"),
-                };
-                (lhs, rm)
-            }
-            crate::check::RotationKind::Axis { axis, .. } => {
-                let lhs = match style {
-                    Style::Text => format!("axis_{name}"),
-                    Style::Latex => format!("u_{{\\mathrm{{{tex}}}}}"),
-                };
-                (lhs, crate::mechanics::lower(axis, &mech.links))
-            }
-        };
-        let rhs = p.matrix(&mat);
-        line(&mut out, lhs, rhs);
+
+    /// `name = matrix`.
+    fn matrix_line(&mut self, lhs: &str, m: &PMat) {
+        let rhs = self.p.matrix(m);
+        self.line(lhs, &rhs);
     }
-    let t = p.poly(&mech.kinetic);
-    line(&mut out, "T".into(), t);
-    let u = p.poly(&mech.potential);
-    line(&mut out, "U".into(), u);
-    for i in 0..nl {
-        for j in i..nl {
-            let lhs = match style {
-                Style::Text => format!("m_{}_{}", i + 1, j + 1),
-                Style::Latex => format!("m_{{{}{}}}", i + 1, j + 1),
-            };
-            let rhs = p.matrix(&mech.mass_blocks[i][j]);
-            line(&mut out, lhs, rhs);
+
+    /// `base_k` (text: `base_k`, LaTeX: `base_{k}`).
+    fn indexed(&self, base: &str, k: &str) -> String {
+        match self.style() {
+            Style::Text => format!("{base}_{k}"),
+            Style::Latex => format!("{base}_{{{k}}}"),
         }
     }
-    for i in 0..nl {
-        let lhs = match style {
-            Style::Text => format!("F_{}", i + 1),
-            Style::Latex => format!("F_{{{}}}", i + 1),
-        };
-        let rhs = p.matrix(&mech.f_terms[i]);
-        line(&mut out, lhs, rhs);
-    }
-    for i in 0..nl {
-        let lhs = match style {
-            Style::Text => format!("dU/d{}", m.links[i].name),
-            Style::Latex => format!("\\frac{{\\partial U}}{{\\partial {}}}", link_tex(i)),
-        };
-        let rhs = p.matrix(&mech.grad_u[i]);
-        line(&mut out, lhs, rhs);
-    }
-    for i in 0..nl {
-        if mech.tau[i].is_zero() {
-            continue;
-        }
-        let lhs = match style {
-            Style::Text => format!("tau_{}", i + 1),
-            Style::Latex => format!("\\tau_{{{}}}", i + 1),
-        };
-        let rhs = p.matrix(&mech.tau[i]);
-        line(&mut out, lhs, rhs);
-    }
-    // Equations of motion.
-    for i in 0..nl {
-        let qi = &m.links[i].name;
-        match style {
-            Style::Text => {
-                let mut sum: Vec<String> = (0..nl)
-                    .map(|j| {
-                        if j < i {
-                            format!("m_{}_{}^T {}''", j + 1, i + 1, m.links[j].name)
-                        } else {
-                            format!("m_{}_{} {}''", i + 1, j + 1, m.links[j].name)
-                        }
-                    })
-                    .collect();
-                sum.push(format!("F_{}", i + 1));
-                sum.push(format!("dU/d{qi}"));
-                if !mech.tau[i].is_zero() {
-                    sum.push(format!("- tau_{}", i + 1));
-                }
-                let _ = writeln!(
-                    out,
-                    "EL_{}: (I - {qi} {qi}^T) ({}) = 0,  {qi}^T {qi}'' = -|{qi}'|^2",
-                    i + 1,
-                    sum.join(" + ").replace("+ -", "-")
-                );
-            }
-            Style::Latex => {
-                let q = link_tex(i);
-                let mut sum: Vec<String> = (0..nl)
-                    .map(|j| {
-                        let qj = link_tex(j);
-                        if j < i {
-                            format!("m_{{{}{}}}^T \\ddot{{{qj}}}", j + 1, i + 1)
-                        } else {
-                            format!("m_{{{}{}}} \\ddot{{{qj}}}", i + 1, j + 1)
-                        }
-                    })
-                    .collect();
-                sum.push(format!("F_{{{}}}", i + 1));
-                sum.push(format!("\\frac{{\\partial U}}{{\\partial {q}}}"));
-                let tau = if mech.tau[i].is_zero() {
-                    String::new()
-                } else {
-                    format!(" - \\tau_{{{}}}", i + 1)
-                };
-                let _ = writeln!(
-                    out,
-                    "0 &= \\left(I - {q} {q}^T\\right)\\left({}{tau}\\right), \\quad {q}^T \\ddot{{{q}}} = -\\lVert \\dot{{{q}}} \\rVert^2 \\\\",
-                    sum.join(" + ")
-                );
-            }
+
+    /// `base_name` with an upright name (for masses and bodies).
+    fn named(&self, text: &str, latex: &str, name: &str) -> String {
+        match self.style() {
+            Style::Text => format!("{text}_{name}"),
+            Style::Latex => format!("{latex}_{{\\mathrm{{{}}}}}", name.replace('_', "\\_")),
         }
     }
-    // Forward dynamics.
-    let r = &mech.reduced;
-    for i in 0..nl {
-        let qi = &m.links[i].name;
-        let w = match style {
-            Style::Text => format!("w_{}", i + 1),
-            Style::Latex => format!("w_{{{}}}", i + 1),
-        };
-        let (lhs, rhs) = match (style, mech.manifolds[i]) {
-            (Style::Text, crate::check::Manifold::S1) => {
-                (format!("{qi}''"), format!("{w} S {qi} - |{qi}'|^2 {qi}"))
-            }
-            (Style::Text, crate::check::Manifold::S2) => {
-                (format!("{qi}''"), format!("{w} x {qi} - |{qi}'|^2 {qi}"))
-            }
-            (Style::Latex, crate::check::Manifold::S1) => {
-                let q = link_tex(i);
-                (
-                    format!("\\ddot{{{q}}}"),
-                    format!("{w} S {q} - \\lVert \\dot{{{q}}} \\rVert^2 {q}"),
-                )
-            }
-            (Style::Latex, crate::check::Manifold::S2) => {
-                let q = link_tex(i);
-                (
-                    format!("\\ddot{{{q}}}"),
-                    format!("{w} \\times {q} - \\lVert \\dot{{{q}}} \\rVert^2 {q}"),
-                )
-            }
-        };
-        line(&mut out, lhs, rhs);
+
+    fn link_tex(&self, i: usize) -> String {
+        self.p.names.latex_link(i)
     }
-    let a = p.matrix(&r.a);
-    let c = p.matrix(&r.c);
-    match style {
-        Style::Text => {
-            let _ = writeln!(out, "A w = c, solved by LDL^T, with");
-            line(&mut out, "A".into(), a);
-            line(&mut out, "c".into(), c);
+
+    /// The model's name, manifold and links (text), or the opening of the `aligned` environment.
+    fn header(&mut self) {
+        if self.style() == Style::Latex {
+            let _ = writeln!(self.out, "\\begin{{aligned}}");
+            return;
         }
-        Style::Latex => {
-            line(&mut out, "A".into(), a);
-            line(&mut out, "c".into(), c);
+        let manifold = self
+            .mech
+            .manifolds
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(" x ");
+        let _ = writeln!(self.out, "model {} on {manifold}", self.m.name);
+        for (i, l) in self.m.links.iter().enumerate() {
+            let comps: Vec<String> = self.mech.links[i]
+                .q
+                .iter()
+                .map(|&s| self.p.names.plain(s))
+                .collect();
             let _ = writeln!(
-                out,
+                self.out,
+                "link {} in {} = ({})",
+                l.name,
+                l.manifold.name(),
+                comps.join(", ")
+            );
+        }
+    }
+
+    /// The masses' positions.
+    fn positions(&mut self) {
+        let (m, mech) = (self.m, self.mech);
+        for (a, x) in mech.positions.iter().enumerate() {
+            let lhs = self.named("x", "x", &m.masses[a].name.to_string());
+            self.matrix_line(&lhs, x);
+        }
+    }
+
+    /// The bodies' rotations (or symmetry axes).
+    fn rotations(&mut self) {
+        let (m, mech) = (self.m, self.mech);
+        for r in &m.rotations {
+            let name = r.name.to_string();
+            let (lhs, mat) = match &r.kind {
+                RotationKind::Frame { axes, .. } => {
+                    let mut rm = PMat::zeros(3, 3);
+                    for (j, a) in axes.iter().enumerate() {
+                        let col = lower(a, &mech.links);
+                        for i in 0..3 {
+                            *rm.at_mut(i, j) = col.at(i, 0).clone();
+                        }
+                    }
+                    (self.named("R", "R", &name), rm)
+                }
+                RotationKind::Axis { axis, .. } => (
+                    self.named("axis", "u", &name),
+                    lower(axis, &mech.links),
+                ),
+            };
+            self.matrix_line(&lhs, &mat);
+        }
+    }
+
+    /// `T` and `U`.
+    fn energies(&mut self) {
+        let t = self.p.poly(&self.mech.kinetic);
+        self.line("T", &t);
+        let u = self.p.poly(&self.mech.potential);
+        self.line("U", &u);
+    }
+
+    /// The mass blocks, the F terms, the potential's gradients and the inputs' terms.
+    fn blocks_and_forces(&mut self) {
+        let (m, mech) = (self.m, self.mech);
+        let nl = mech.links.len();
+        for i in 0..nl {
+            for j in i..nl {
+                let lhs = match self.style() {
+                    Style::Text => format!("m_{}_{}", i + 1, j + 1),
+                    Style::Latex => format!("m_{{{}{}}}", i + 1, j + 1),
+                };
+                self.matrix_line(&lhs, &mech.mass_blocks[i][j]);
+            }
+        }
+        for i in 0..nl {
+            let lhs = self.indexed("F", &(i + 1).to_string());
+            self.matrix_line(&lhs, &mech.f_terms[i]);
+        }
+        for i in 0..nl {
+            let lhs = match self.style() {
+                Style::Text => format!("dU/d{}", m.links[i].name),
+                Style::Latex => format!("\\frac{{\\partial U}}{{\\partial {}}}", self.link_tex(i)),
+            };
+            self.matrix_line(&lhs, &mech.grad_u[i]);
+        }
+        for i in 0..nl {
+            if !mech.tau[i].is_zero() {
+                let lhs = self.indexed(if self.style() == Style::Text { "tau" } else { "\\tau" }, &(i + 1).to_string());
+                self.matrix_line(&lhs, &mech.tau[i]);
+            }
+        }
+    }
+
+    /// The projected Euler–Lagrange equation of each link.
+    fn equations_of_motion(&mut self) {
+        for i in 0..self.mech.links.len() {
+            match self.style() {
+                Style::Text => self.equation_text(i),
+                Style::Latex => self.equation_latex(i),
+            }
+        }
+    }
+
+    fn equation_text(&mut self, i: usize) {
+        let m = self.m;
+        let nl = m.links.len();
+        let qi = &m.links[i].name;
+        let mut sum: Vec<String> = (0..nl)
+            .map(|j| {
+                if j < i {
+                    format!("m_{}_{}^T {}''", j + 1, i + 1, m.links[j].name)
+                } else {
+                    format!("m_{}_{} {}''", i + 1, j + 1, m.links[j].name)
+                }
+            })
+            .collect();
+        sum.push(format!("F_{}", i + 1));
+        sum.push(format!("dU/d{qi}"));
+        if !self.mech.tau[i].is_zero() {
+            sum.push(format!("- tau_{}", i + 1));
+        }
+        let _ = writeln!(
+            self.out,
+            "EL_{}: (I - {qi} {qi}^T) ({}) = 0,  {qi}^T {qi}'' = -|{qi}'|^2",
+            i + 1,
+            sum.join(" + ").replace("+ -", "-")
+        );
+    }
+
+    fn equation_latex(&mut self, i: usize) {
+        let nl = self.m.links.len();
+        let q = self.link_tex(i);
+        let mut sum: Vec<String> = (0..nl)
+            .map(|j| {
+                let qj = self.link_tex(j);
+                if j < i {
+                    format!("m_{{{}{}}}^T \\ddot{{{qj}}}", j + 1, i + 1)
+                } else {
+                    format!("m_{{{}{}}} \\ddot{{{qj}}}", i + 1, j + 1)
+                }
+            })
+            .collect();
+        sum.push(format!("F_{{{}}}", i + 1));
+        sum.push(format!("\\frac{{\\partial U}}{{\\partial {q}}}"));
+        let tau = if self.mech.tau[i].is_zero() {
+            String::new()
+        } else {
+            format!(" - \\tau_{{{}}}", i + 1)
+        };
+        let _ = writeln!(
+            self.out,
+            "0 &= \\left(I - {q} {q}^T\\right)\\left({}{tau}\\right), \\quad {q}^T \\ddot{{{q}}} = -\\lVert \\dot{{{q}}} \\rVert^2 \\\\",
+            sum.join(" + ")
+        );
+    }
+
+    /// `q̈_i = B_i w_i − |q̇_i|² q_i` for each link, and `A` and `c`.
+    fn forward_dynamics(&mut self) {
+        for i in 0..self.mech.links.len() {
+            let w = self.indexed("w", &(i + 1).to_string());
+            let (lhs, rhs) = match self.style() {
+                Style::Text => {
+                    let qi = &self.m.links[i].name;
+                    let turn = match self.mech.manifolds[i] {
+                        Manifold::S1 => "S",
+                        Manifold::S2 => "x",
+                    };
+                    (format!("{qi}''"), format!("{w} {turn} {qi} - |{qi}'|^2 {qi}"))
+                }
+                Style::Latex => {
+                    let q = self.link_tex(i);
+                    let turn = match self.mech.manifolds[i] {
+                        Manifold::S1 => "S",
+                        Manifold::S2 => "\\times",
+                    };
+                    (
+                        format!("\\ddot{{{q}}}"),
+                        format!("{w} {turn} {q} - \\lVert \\dot{{{q}}} \\rVert^2 {q}"),
+                    )
+                }
+            };
+            self.line(&lhs, &rhs);
+        }
+        if self.style() == Style::Text {
+            let _ = writeln!(self.out, "A w = c, solved by LDL^T, with");
+        }
+        let mech = self.mech;
+        let reduced = &mech.reduced;
+        self.matrix_line("A", &reduced.a);
+        self.matrix_line("c", &reduced.c);
+    }
+
+    /// The closing of the `aligned` environment (LaTeX).
+    fn footer(&mut self) {
+        if self.style() == Style::Latex {
+            let _ = writeln!(
+                self.out,
                 "&\\text{{with }} A w = c \\text{{ solved by }} L D L^T"
             );
-            let _ = writeln!(out, "\\end{{aligned}}");
+            let _ = writeln!(self.out, "\\end{{aligned}}");
         }
-    }
-    match style {
-        Style::Text => out,
-        Style::Latex => accents_on_base(&out),
     }
 }
 
