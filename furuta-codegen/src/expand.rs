@@ -45,28 +45,16 @@ type Failure = (Option<emit::Fallback>, syn::Error);
 #[allow(clippy::result_large_err)]
 fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
     let model = parse::parse_model(input.clone()).map_err(|e| {
-        let fallback = parse::parse_header(input).map(|(vis, name)| emit::Fallback {
+        let fallback = parse::parse_header(input).map(|(krate, vis, name)| emit::Fallback {
+            krate,
             vis,
             name,
             params: Vec::new(),
+            dims: None,
         });
         (fallback, e)
     })?;
-    let mut params: Vec<syn::Ident> = Vec::new();
-    for (_, s) in &model.sections {
-        if let parse::ast::Section::Parameters(ps) = s {
-            for p in ps {
-                if !params.contains(&p.name) {
-                    params.push(p.name.clone());
-                }
-            }
-        }
-    }
-    let fallback = emit::Fallback {
-        vis: model.vis.clone(),
-        name: model.name.clone(),
-        params,
-    };
+    let fallback = emit::Fallback::of_model(&model);
     let name = Some(fallback);
     let mut cx = Diagnostics::new();
     let checked = check::check(model, &mut cx);

@@ -286,3 +286,132 @@ fn definitions_are_inlined_in_order() {
         );
     }
 }
+
+/// The base model of the DSL-edge tests, with `item` written where `at` says.
+fn with_item(params: &str, links: &str, rest: &str) -> Option<String> {
+    errors(&format!(
+        "parameters {{ m1: mass = 0.2, b: damping = 0.1, kt: motor_constant = 0.04, Rm: resistance = 8.0 {params} }} \
+         links {{ {links} q1: S1 }} {rest}"
+    ))
+}
+
+#[test]
+fn only_doc_comments_are_accepted_on_items() {
+    let masses = "masses { tip: m1 at C * q1 }";
+    // A `#[cfg(any())]` on a parameter used to remove the field the generated code reads.
+    let cases = [
+        (", #[cfg(any())] L1: length = 0.3", "", masses.to_string()),
+        ("", "#[inline] ", masses.to_string()),
+        ("", "", "masses { #[allow(unused)] tip: m1 at C * q1 }".to_string()),
+        ("", "", format!("{masses} torques {{ #[deprecated] u on q1 }}")),
+        ("", "", format!("{masses} friction {{ #[x] b on q1 }}")),
+        ("", "", format!("{masses} motors {{ #[x] V on q1 (kt = kt, km = kt, Rm = Rm) }}")),
+        ("", "", format!("definitions {{ #[x] a = C * q1 }} {masses}")),
+        ("", "", "bodies { #[x] rod: m1 at C * q1 axis e3 inertia b }".to_string()),
+    ];
+    for (params, links, rest) in &cases {
+        let e = with_item(params, links, rest).unwrap_or_else(|| panic!("{params}{links}{rest}: accepted"));
+        assert!(e.contains("only doc comments may be written"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    let documented = "parameters { /// The mass.\n m1: mass = 0.2, /// Damping.\n b: damping = 0.1 } \
+        links { /// The arm.\n q1: S1 } definitions { /// Its direction.\n a = C * q1 } \
+        masses { /// The tip.\n tip: m1 at a } friction { /// Bearing.\n b on q1 } \
+        torques { /// The motor's torque.\n u on q1 }";
+    assert_eq!(errors(documented), None);
+}
+
+#[test]
+fn torque_docs_reach_the_metadata() {
+    let d = crate::derive(
+        "::furuta_core; pub model M { parameters { m1: mass = 0.2, kt: motor_constant = 0.04, Rm: resistance = 8.0 } \
+         links { q1: S1 } masses { tip: m1 at C * q1 } \
+         torques { /// Torque on the arm [N m].\n u on q1, v on q1 } \
+         motors { /// Motor voltage [V].\n V on q1 (kt = kt, km = kt, Rm = Rm) } }"
+            .parse()
+            .unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let docs = syn::parse_file(&d.rust)
+        .expect("valid Rust")
+        .items
+        .into_iter()
+        .filter_map(|i| match i {
+            syn::Item::Impl(i) => Some(i.items),
+            _ => None,
+        })
+        .flatten()
+        .find_map(|i| match i {
+            syn::ImplItem::Const(c) if c.ident == "TORQUE_DOCS" => Some(c.expr),
+            _ => None,
+        })
+        .expect("TORQUE_DOCS");
+    let syn::Expr::Reference(r) = docs else {
+        panic!("a reference to an array")
+    };
+    let syn::Expr::Array(a) = *r.expr else {
+        panic!("an array")
+    };
+    let docs: Vec<String> = a
+        .elems
+        .iter()
+        .map(|e| match e {
+            syn::Expr::Lit(syn::ExprLit {
+                lit: syn::Lit::Str(s),
+                ..
+            }) => s.value(),
+            _ => panic!("a string"),
+        })
+        .collect();
+    assert_eq!(docs, ["Torque on the arm [N m].", "", "Motor voltage [V]."]);
+}
+
+#[test]
+fn number_suffixes_are_refused_alike_in_defaults_and_positions() {
+    for (params, rest) in [
+        (", L1: length = 0.3f32", "masses { tip: m1 at L1 * C * q1 }"),
+        (", L1: length = 3u8", "masses { tip: m1 at L1 * C * q1 }"),
+        ("", "masses { tip: m1 at 0.3f32 * C * q1 }"),
+        ("", "masses { tip: m1 at 3u8 * C * q1 }"),
+    ] {
+        let e = with_item(params, "", rest).unwrap_or_else(|| panic!("{params} {rest}: accepted"));
+        assert!(e.contains("number suffixes are not allowed"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    // Underscores are digit separators, the same in both places.
+    let ok = "parameters { m1: mass = 0.2, L1: length = 1_000.0 } links { q1: S1 } masses { tip: m1 at 0.000_3 * L1 * C * q1 }";
+    assert_eq!(errors(ok), None);
+}
+
+#[test]
+fn an_unknown_name_in_the_hat_map_is_one_error() {
+    let e = errors("parameters { m1: mass = 0.2 } links { q1: S1 } masses { tip: m1 at S(q9) * e3 + C * q1 }")
+        .expect("refused");
+    assert!(e.contains("unknown name `q9`"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}
+
+#[test]
+fn fixed_matrices_are_only_the_named_ones() {
+    for f in super::FixedMatrix::ALL {
+        assert_eq!(super::FixedMatrix::from_name(f.name()), Some(f));
+        let m = crate::mechanics::fixed(f);
+        assert_eq!((m.rows, m.cols), f.shape(), "{f:?}");
+    }
+    for n in ["E", "R", "s", "CS", ""] {
+        assert_eq!(super::FixedMatrix::from_name(n), None, "{n}");
+    }
+    // Each matrix's entries, from the DSL's definitions: C = [e1 e2], D = [0 e3], S q ⊥ q.
+    let c = crate::mechanics::fixed(super::FixedMatrix::C);
+    let d = crate::mechanics::fixed(super::FixedMatrix::D);
+    let s = crate::mechanics::fixed(super::FixedMatrix::S);
+    let int = crate::symbolic::poly::Poly::int;
+    assert_eq!(c.at(0, 0), &int(1));
+    assert_eq!(c.at(1, 1), &int(1));
+    assert_eq!(d.at(2, 1), &int(1));
+    assert!(d.at(2, 0).is_zero() && d.at(0, 0).is_zero());
+    let q = crate::mechanics::link_symbols(&[super::Manifold::S1]);
+    let qv = crate::symbolic::poly::PMat::column(q[0].q.iter().map(|&x| crate::symbolic::poly::Poly::sym(x)).collect());
+    assert!(s.mul(&qv).dot(&qv).is_zero(), "S q ⊥ q");
+    assert!(!s.mul(&qv).is_zero());
+}

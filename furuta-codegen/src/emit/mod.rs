@@ -1,12 +1,14 @@
 //! Stage 5: [`Mechanics`] → Rust tokens: the model type, its inherent methods and constants,
 //! and its `Model` implementation.
 
+mod fallback;
 pub mod names;
 pub mod rust;
 pub mod text;
 
 use crate::check::{Checked, Manifold};
 use crate::mechanics::Mechanics;
+pub use fallback::{fallback, Dims, Fallback};
 use names::Names;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -177,6 +179,11 @@ pub fn emit(
     });
     let link_names = m.links.iter().map(|l| l.name.to_string());
     let torque_names = names.inputs.iter();
+    let torque_docs = m
+        .torques
+        .iter()
+        .map(|t| doc_text(&t.docs))
+        .chain(m.motors.iter().map(|t| doc_text(&t.docs)));
     let torque_links = m
         .torques
         .iter()
@@ -257,6 +264,8 @@ pub fn emit(
             pub const MASSES: &'static [&'static str] = &[#(#mass_names),*];
             /// Input names, in the order of the input vector: the torques, then the motors' voltages.
             pub const TORQUES: &'static [&'static str] = &[#(#torque_names),*];
+            /// Doc comment of each input, in the order of `TORQUES` (empty when it has none).
+            pub const TORQUE_DOCS: &'static [&'static str] = &[#(#torque_docs),*];
             /// Index of the link each input (torque or motor) acts on.
             pub const TORQUE_LINKS: &'static [usize] = &[#(#torque_links),*];
             /// The parameters, in declaration order.
@@ -371,55 +380,4 @@ pub fn emit(
         }
     };
     (tokens, op_list)
-}
-
-/// What a model that failed to expand still declares, so that code using it reports nothing
-/// beyond the model's own errors: its name and the parameters that parsed.
-#[derive(Clone)]
-pub struct Fallback {
-    /// Visibility of the model type.
-    pub vis: syn::Visibility,
-    /// Name of the model type.
-    pub name: syn::Ident,
-    /// Parameter names, each once, in declaration order (empty when the body did not parse).
-    pub params: Vec<syn::Ident>,
-}
-
-/// What is emitted when the model has errors: the errors, and a type of the model's name with a
-/// `Default` and a public field per parameter, so that code using it does not drown the errors
-/// in follow-on ones. (Its methods and constants are absent.)
-pub fn fallback(f: Option<&Fallback>, err: syn::Error) -> TokenStream {
-    let e = err.to_compile_error();
-    let Some(Fallback { vis, name, params }) = f else {
-        return e;
-    };
-    let attrs = quote! {
-        #[allow(dead_code, non_snake_case)]
-        #[derive(Clone, Copy, Debug, PartialEq)]
-    };
-    if params.is_empty() {
-        quote! {
-            #e
-            #attrs
-            #vis struct #name<Scalar = f64>(::core::marker::PhantomData<Scalar>);
-            impl<Scalar> ::core::default::Default for #name<Scalar> {
-                fn default() -> Self {
-                    Self(::core::marker::PhantomData)
-                }
-            }
-        }
-    } else {
-        quote! {
-            #e
-            #attrs
-            #vis struct #name<Scalar = f64> {
-                #(pub #params: Scalar,)*
-            }
-            impl<Scalar: ::core::default::Default> ::core::default::Default for #name<Scalar> {
-                fn default() -> Self {
-                    Self { #(#params: ::core::default::Default::default(),)* }
-                }
-            }
-        }
-    }
 }

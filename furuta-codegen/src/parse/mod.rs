@@ -35,12 +35,14 @@ pub fn parse_model(input: TokenStream) -> syn::Result<Model> {
     syn::parse2::<Model>(input)
 }
 
-/// The visibility and name of a model whose body may not parse (for the fallback type emitted
-/// with its errors); `None` when even the header `<path>; <attrs> <vis> model Name` does not.
-pub fn parse_header(input: TokenStream) -> Option<(Visibility, Ident)> {
-    let header = |input: ParseStream| -> syn::Result<(Visibility, Ident)> {
+/// The runtime path, visibility and name of a model whose body may not parse (for the fallback
+/// type emitted with its errors); `None` when even the header `<path>; <attrs> <vis> model Name`
+/// does not.
+pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Ident)> {
+    let header = |input: ParseStream| -> syn::Result<(TokenStream, Visibility, Ident)> {
+        let mut krate = TokenStream::new();
         while !input.peek(Token![;]) {
-            input.parse::<TokenTree>()?;
+            krate.extend([input.parse::<TokenTree>()?]);
         }
         input.parse::<Token![;]>()?;
         input.call(Attribute::parse_outer)?;
@@ -54,7 +56,7 @@ pub fn parse_header(input: TokenStream) -> Option<(Visibility, Ident)> {
             }
             Ok(((), rest))
         })?;
-        Ok((vis, name))
+        Ok((krate, vis, name))
     };
     syn::parse::Parser::parse2(header, input).ok()
 }
@@ -122,38 +124,34 @@ fn braced_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
 impl Parse for Section {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let look = input.lookahead1();
-        if look.peek(kw::parameters) {
-            input.parse::<kw::parameters>()?;
-            Ok(Section::Parameters(braced_list(input)?))
-        } else if look.peek(kw::links) {
-            input.parse::<kw::links>()?;
-            Ok(Section::Links(braced_list(input)?))
-        } else if look.peek(kw::masses) {
-            input.parse::<kw::masses>()?;
-            Ok(Section::Masses(braced_list(input)?))
-        } else if look.peek(kw::torques) {
-            input.parse::<kw::torques>()?;
-            Ok(Section::Torques(braced_list(input)?))
-        } else if look.peek(kw::bodies) {
-            input.parse::<kw::bodies>()?;
-            Ok(Section::Bodies(braced_list(input)?))
-        } else if look.peek(kw::friction) {
-            input.parse::<kw::friction>()?;
-            Ok(Section::Friction(braced_list(input)?))
-        } else if look.peek(kw::motors) {
-            input.parse::<kw::motors>()?;
-            Ok(Section::Motors(braced_list(input)?))
-        } else if look.peek(kw::definitions) {
-            input.parse::<kw::definitions>()?;
-            Ok(Section::Definitions(braced_list(input)?))
-        } else if look.peek(kw::gravity) {
+        // `keyword { item, … }` sections, peeked in this order (the order the error lists).
+        macro_rules! lists {
+            ($($kw:ident => $variant:ident),*) => {
+                $(
+                    if look.peek(kw::$kw) {
+                        input.parse::<kw::$kw>()?;
+                        return Ok(Section::$variant(braced_list(input)?));
+                    }
+                )*
+            };
+        }
+        lists!(
+            parameters => Parameters,
+            links => Links,
+            masses => Masses,
+            torques => Torques,
+            bodies => Bodies,
+            friction => Friction,
+            motors => Motors,
+            definitions => Definitions
+        );
+        if look.peek(kw::gravity) {
             input.parse::<kw::gravity>()?;
             let e = parse_expr(input)?;
             input.parse::<Token![;]>()?;
-            Ok(Section::Gravity(e))
-        } else {
-            Err(look.error())
+            return Ok(Section::Gravity(e));
         }
+        Err(look.error())
     }
 }
 
