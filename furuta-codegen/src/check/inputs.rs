@@ -9,7 +9,12 @@ impl Checker<'_> {
     /// The link named `id`: `Some` for a declared link on a known manifold; an unknown name is
     /// reported with `unknown`, a link whose manifold is unknown or a reserved name was reported
     /// already.
-    fn link_named(&self, id: &Ident, unknown: impl FnOnce() -> String, cx: &mut Diagnostics) -> Option<usize> {
+    fn link_named(
+        &self,
+        id: &Ident,
+        unknown: impl FnOnce() -> String,
+        cx: &mut Diagnostics,
+    ) -> Option<usize> {
         match self.scope.lookup(&id.to_string()) {
             Some(Name::Link(i)) => self.known_manifold[i].then_some(i),
             Some(Name::Reserved) => None,
@@ -21,11 +26,16 @@ impl Checker<'_> {
     }
 
     /// Checks the joint friction: a coefficient of the parameters on each link at most once.
-    pub(super) fn friction(&self, friction: Vec<ast::Friction>, cx: &mut Diagnostics) -> Vec<Friction> {
+    pub(super) fn friction(
+        &self,
+        friction: Vec<ast::Friction>,
+        cx: &mut Diagnostics,
+    ) -> Vec<Friction> {
         let mut out: Vec<Friction> = Vec::new();
         for f in friction {
             let coefficient = self.scalar_of_params(&f.coefficient, "a damping coefficient", cx);
-            let Some(i) = self.link_named(&f.link, || msg::friction_unknown_link(&f.link), cx) else {
+            let Some(i) = self.link_named(&f.link, || msg::friction_unknown_link(&f.link), cx)
+            else {
                 continue;
             };
             if out.iter().any(|g| g.link == i) {
@@ -41,7 +51,11 @@ impl Checker<'_> {
     }
 
     /// Checks the motors; each one's `1/Rm` becomes a derived parameter.
-    pub(super) fn motors(&self, motors: Vec<ast::Motor>, cx: &mut Diagnostics) -> (Vec<Motor>, Vec<Derived>) {
+    pub(super) fn motors(
+        &self,
+        motors: Vec<ast::Motor>,
+        cx: &mut Diagnostics,
+    ) -> (Vec<Motor>, Vec<Derived>) {
         let mut derived: Vec<Derived> = Vec::new();
         let mut out = Vec::new();
         for mo in motors {
@@ -105,7 +119,9 @@ impl Checker<'_> {
     pub(super) fn torques(&self, torques: Vec<ast::Torque>, cx: &mut Diagnostics) -> Vec<Torque> {
         let mut out = Vec::new();
         for t in torques {
-            let Some(i) = self.link_named(&t.link, || msg::torque_unknown_link(&t.name, &t.link), cx) else {
+            let Some(i) =
+                self.link_named(&t.link, || msg::torque_unknown_link(&t.name, &t.link), cx)
+            else {
                 continue;
             };
             if self.links[i].manifold == Manifold::S2 {

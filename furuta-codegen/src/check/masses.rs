@@ -45,7 +45,13 @@ impl Checker<'_> {
                     axes_span,
                     moments,
                     moments_span,
-                } => self.frame(&b.name, *keyword, (axes, *axes_span), (moments, *moments_span), cx),
+                } => self.frame(
+                    &b.name,
+                    *keyword,
+                    (axes, *axes_span),
+                    (moments, *moments_span),
+                    cx,
+                ),
                 ast::BodyRotation::Axis {
                     keyword,
                     axis,

@@ -43,7 +43,14 @@ pub fn check(model: ast::Model, cx: &mut Diagnostics) -> Option<Checked> {
     let mut declared = names::Declared::new(&s.links);
     let params = params::check_params(s.params, &mut declared, cx);
     let (links, known_manifold) = params::check_links(s.links, &mut declared, cx);
-    declared.declare_items(&s.masses, &s.bodies, &s.definitions, &s.torques, &s.motors, cx);
+    declared.declare_items(
+        &s.masses,
+        &s.bodies,
+        &s.definitions,
+        &s.torques,
+        &s.motors,
+        cx,
+    );
     if links.is_empty() {
         cx.error(model.name.span(), msg::missing_links());
     }

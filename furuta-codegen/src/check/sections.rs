@@ -34,7 +34,10 @@ fn keyword(s: &Section) -> &'static str {
 }
 
 /// Gathers the sections; a section written twice is reported (and its items still read).
-pub(super) fn gather(sections: Vec<(proc_macro2::Span, Section)>, cx: &mut Diagnostics) -> Sections {
+pub(super) fn gather(
+    sections: Vec<(proc_macro2::Span, Section)>,
+    cx: &mut Diagnostics,
+) -> Sections {
     let mut out = Sections::default();
     let mut seen = HashSet::new();
     for (span, s) in sections {

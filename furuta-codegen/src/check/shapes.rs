@@ -205,93 +205,9 @@ impl Infer<'_> {
                 Some(_) => self.fail(*span, msg::number_out_of_range(text)),
                 None => self.fail(*span, msg::bad_number(text)),
             },
-            Expr::Name(id) => {
-                let s = id.to_string();
-                match self.scope.lookup(&s) {
-                    Some(Name::Param(i)) => (Pre::Param(i), Shape::Scalar),
-                    Some(Name::Link(i)) => match self.scope.links[i] {
-                        Some(d) => (Pre::Link(i), self.mat(d, 1)),
-                        None => self.fail_silently(),
-                    },
-                    Some(Name::Reserved) => self.fail_silently(),
-                    Some(Name::Definition(i)) => match &self.scope.definitions[i] {
-                        super::DefinitionState::Ready(t, shape) => {
-                            let sh = match shape {
-                                None => Shape::Scalar,
-                                Some((r, c)) => self.mat(*r, *c),
-                            };
-                            (Pre::Typed(t.clone()), sh)
-                        }
-                        super::DefinitionState::Failed => self.fail_silently(),
-                        super::DefinitionState::Pending => {
-                            self.fail(id.span(), msg::used_before_definition(&s))
-                        }
-                    },
-                    Some(Name::Mass) | Some(Name::Torque) | None => match (
-                        FixedMatrix::from_name(&s),
-                        s.as_str(),
-                    ) {
-                        (Some(f), _) => {
-                            let (r, c) = f.shape();
-                            (Pre::Fixed(f), self.mat(r, c))
-                        }
-                        (None, "I") => {
-                            let d = self.dims.var();
-                            (
-                                Pre::Identity {
-                                    dim: d,
-                                    span: id.span(),
-                                },
-                                Shape::Mat(d, d),
-                            )
-                        }
-                        _ if s.len() >= 2
-                            && s.starts_with('e')
-                            && s[1..].chars().all(|c| c.is_ascii_digit()) =>
-                        {
-                            let index: usize = s[1..].parse().unwrap_or(0);
-                            if index == 0 || index > 3 {
-                                return self.fail(id.span(), msg::bad_basis(&s));
-                            }
-                            let d = self.dims.var();
-                            let one = self.dims.known(1);
-                            (
-                                Pre::Basis {
-                                    index,
-                                    dim: d,
-                                    span: id.span(),
-                                    name: s.clone(),
-                                },
-                                Shape::Mat(d, one),
-                            )
-                        }
-                        _ => self.fail(id.span(), msg::unknown_name(&s)),
-                    },
-                }
-            }
+            Expr::Name(id) => self.name(id),
             Expr::Paren { arg, .. } => self.walk(arg),
-            Expr::Hat { name, arg, .. } => {
-                if name != "S" {
-                    return self.fail(name.span(), msg::hat_not_function(name));
-                }
-                let (p, s) = self.walk(arg);
-                if self.failed {
-                    // The argument's own error is the one to read.
-                    return (Pre::Bad, Shape::Scalar);
-                }
-                match s {
-                    Shape::Mat(r, c) => {
-                        let (k3, k1) = (self.dims.known(3), self.dims.known(1));
-                        if self.dims.unify(r, k3) && self.dims.unify(c, k1) {
-                            (Pre::Hat(Box::new(p)), self.mat(3, 3))
-                        } else {
-                            let sh = self.show(s).to_string();
-                            self.fail_at(arg.extent(), msg::hat_arg(sh))
-                        }
-                    }
-                    Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg("a scalar")),
-                }
-            }
+            Expr::Hat { name, arg, .. } => self.hat(name, arg),
             Expr::Neg { arg, .. } => {
                 let (p, s) = self.walk(arg);
                 (Pre::Neg(Box::new(p)), s)
@@ -304,45 +220,139 @@ impl Infer<'_> {
                 };
                 (Pre::Transpose(Box::new(p)), s)
             }
-            Expr::Binary { op, lhs, rhs, .. } => {
-                let (pl, sl) = self.walk(lhs);
-                let (pr, sr) = self.walk(rhs);
-                if self.failed {
-                    return (Pre::Bad, Shape::Scalar);
+            Expr::Binary { op, lhs, rhs, .. } => self.binary(e, *op, lhs, rhs),
+        }
+    }
+
+    /// A name: a declared parameter, link or definition, or one of the DSL's.
+    fn name(&mut self, id: &syn::Ident) -> (Pre, Shape) {
+        let s = id.to_string();
+        match self.scope.lookup(&s) {
+            Some(Name::Param(i)) => (Pre::Param(i), Shape::Scalar),
+            Some(Name::Link(i)) => match self.scope.links[i] {
+                Some(d) => (Pre::Link(i), self.mat(d, 1)),
+                None => self.fail_silently(),
+            },
+            Some(Name::Reserved) => self.fail_silently(),
+            Some(Name::Definition(i)) => match &self.scope.definitions[i] {
+                super::DefinitionState::Ready(t, shape) => {
+                    let sh = match shape {
+                        None => Shape::Scalar,
+                        Some((r, c)) => self.mat(*r, *c),
+                    };
+                    (Pre::Typed(t.clone()), sh)
                 }
-                let node = Pre::Bin(*op, Box::new(pl), Box::new(pr));
-                match op {
-                    BinOp::Add | BinOp::Sub => match (sl, sr) {
-                        (Shape::Scalar, Shape::Scalar) => (node, Shape::Scalar),
-                        (Shape::Mat(a, b), Shape::Mat(c, d)) => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            if self.dims.unify(a, c) && self.dims.unify(b, d) {
-                                (node, sl)
-                            } else {
-                                self.fail_at(e.extent(), msg::add_shapes(x, y))
-                            }
+                super::DefinitionState::Failed => self.fail_silently(),
+                super::DefinitionState::Pending => {
+                    self.fail(id.span(), msg::used_before_definition(&s))
+                }
+            },
+            Some(Name::Mass) | Some(Name::Torque) | None => {
+                match (FixedMatrix::from_name(&s), s.as_str()) {
+                    (Some(f), _) => {
+                        let (r, c) = f.shape();
+                        (Pre::Fixed(f), self.mat(r, c))
+                    }
+                    (None, "I") => {
+                        let d = self.dims.var();
+                        (
+                            Pre::Identity {
+                                dim: d,
+                                span: id.span(),
+                            },
+                            Shape::Mat(d, d),
+                        )
+                    }
+                    _ if s.len() >= 2
+                        && s.starts_with('e')
+                        && s[1..].chars().all(|c| c.is_ascii_digit()) =>
+                    {
+                        let index: usize = s[1..].parse().unwrap_or(0);
+                        if index == 0 || index > 3 {
+                            return self.fail(id.span(), msg::bad_basis(&s));
                         }
-                        _ => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            self.fail_at(e.extent(), msg::add_shapes(x, y))
-                        }
-                    },
-                    BinOp::Mul => match (sl, sr) {
-                        (Shape::Scalar, s) | (s, Shape::Scalar) => (node, s),
-                        (Shape::Mat(a, b), Shape::Mat(c, d)) => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            if !self.dims.unify(b, c) {
-                                return self.fail_at(e.extent(), msg::mul_shapes(x, y));
-                            }
-                            if self.dims.get(a) == Some(1) && self.dims.get(d) == Some(1) {
-                                (node, Shape::Scalar)
-                            } else {
-                                (node, Shape::Mat(a, d))
-                            }
-                        }
-                    },
+                        let d = self.dims.var();
+                        let one = self.dims.known(1);
+                        (
+                            Pre::Basis {
+                                index,
+                                dim: d,
+                                span: id.span(),
+                                name: s.clone(),
+                            },
+                            Shape::Mat(d, one),
+                        )
+                    }
+                    _ => self.fail(id.span(), msg::unknown_name(&s)),
                 }
             }
+        }
+    }
+
+    /// `S(v)`, the hat map of a vector of R³ (no other name is a function).
+    fn hat(&mut self, name: &syn::Ident, arg: &Expr) -> (Pre, Shape) {
+        if name != FixedMatrix::S.name() {
+            return self.fail(name.span(), msg::hat_not_function(name));
+        }
+        let failed_before = std::mem::take(&mut self.failed);
+        let (p, s) = self.walk(arg);
+        if std::mem::replace(&mut self.failed, true) {
+            // The argument's own error is the one to read.
+            return (Pre::Bad, Shape::Scalar);
+        }
+        self.failed = failed_before;
+        match s {
+            Shape::Mat(r, c) => {
+                let (k3, k1) = (self.dims.known(3), self.dims.known(1));
+                if self.dims.unify(r, k3) && self.dims.unify(c, k1) {
+                    (Pre::Hat(Box::new(p)), self.mat(3, 3))
+                } else {
+                    let sh = self.show(s).to_string();
+                    self.fail_at(arg.extent(), msg::hat_arg(sh))
+                }
+            }
+            Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg("a scalar")),
+        }
+    }
+
+    /// `lhs op rhs`: shapes unified for sums, inner dimensions for products.
+    fn binary(&mut self, e: &Expr, op: BinOp, lhs: &Expr, rhs: &Expr) -> (Pre, Shape) {
+        let (pl, sl) = self.walk(lhs);
+        let (pr, sr) = self.walk(rhs);
+        if self.failed {
+            return (Pre::Bad, Shape::Scalar);
+        }
+        let node = Pre::Bin(op, Box::new(pl), Box::new(pr));
+        match op {
+            BinOp::Add | BinOp::Sub => match (sl, sr) {
+                (Shape::Scalar, Shape::Scalar) => (node, Shape::Scalar),
+                (Shape::Mat(a, b), Shape::Mat(c, d)) => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    if self.dims.unify(a, c) && self.dims.unify(b, d) {
+                        (node, sl)
+                    } else {
+                        self.fail_at(e.extent(), msg::add_shapes(x, y))
+                    }
+                }
+                _ => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    self.fail_at(e.extent(), msg::add_shapes(x, y))
+                }
+            },
+            BinOp::Mul => match (sl, sr) {
+                (Shape::Scalar, s) | (s, Shape::Scalar) => (node, s),
+                (Shape::Mat(a, b), Shape::Mat(c, d)) => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    if !self.dims.unify(b, c) {
+                        return self.fail_at(e.extent(), msg::mul_shapes(x, y));
+                    }
+                    if self.dims.get(a) == Some(1) && self.dims.get(d) == Some(1) {
+                        (node, Shape::Scalar)
+                    } else {
+                        (node, Shape::Mat(a, d))
+                    }
+                }
+            },
         }
     }
 

@@ -20,10 +20,9 @@ fn errors(src: &str) -> Option<String> {
 fn raw_identifiers_are_refused() {
     // Found by the never-panic fuzzing: a link `r#fn` made the emitter build the invalid
     // identifier `r#fn_1` and panic.
-    let e = errors(
-        "parameters { m1: mass = 0.2 } links { r#fn: S1 } masses { tip: m1 at C * r#fn }",
-    )
-    .expect("refused");
+    let e =
+        errors("parameters { m1: mass = 0.2 } links { r#fn: S1 } masses { tip: m1 at C * r#fn }")
+            .expect("refused");
     assert!(e.contains("`r#fn` is a raw identifier"), "{e}");
     let e = errors(
         "parameters { r#type: mass = 0.2 } links { q1: S1 } masses { tip: r#type at C * q1 }",
@@ -53,8 +52,7 @@ fn names_of_generated_locals_are_refused() {
     // Ordinary names pass, including ones that look like the emitter's numbered locals
     // (those carry a leading `_`): springs `k1`, dampers `c1`, and so on.
     for name in [
-        "k", "c", "L2", "m3", "g1", "u1", "kappa", "d", "a", "l", "k2", "c0", "t0", "a0_1",
-        "d1",
+        "k", "c", "L2", "m3", "g1", "u1", "kappa", "d", "a", "l", "k2", "c0", "t0", "a0_1", "d1",
     ] {
         let src = format!(
             "parameters {{ m1: mass = 0.2, {name}: real = 1.0 }} links {{ q1: S1 }} masses {{ tip: m1 at 2 * {name} * C * q1 }}"
@@ -302,19 +300,41 @@ fn only_doc_comments_are_accepted_on_items() {
     let cases = [
         (", #[cfg(any())] L1: length = 0.3", "", masses.to_string()),
         ("", "#[inline] ", masses.to_string()),
-        ("", "", "masses { #[allow(unused)] tip: m1 at C * q1 }".to_string()),
-        ("", "", format!("{masses} torques {{ #[deprecated] u on q1 }}")),
+        (
+            "",
+            "",
+            "masses { #[allow(unused)] tip: m1 at C * q1 }".to_string(),
+        ),
+        (
+            "",
+            "",
+            format!("{masses} torques {{ #[deprecated] u on q1 }}"),
+        ),
         ("", "", format!("{masses} friction {{ #[x] b on q1 }}")),
-        ("", "", format!("{masses} motors {{ #[x] V on q1 (kt = kt, km = kt, Rm = Rm) }}")),
-        ("", "", format!("definitions {{ #[x] a = C * q1 }} {masses}")),
-        ("", "", "bodies { #[x] rod: m1 at C * q1 axis e3 inertia b }".to_string()),
+        (
+            "",
+            "",
+            format!("{masses} motors {{ #[x] V on q1 (kt = kt, km = kt, Rm = Rm) }}"),
+        ),
+        (
+            "",
+            "",
+            format!("definitions {{ #[x] a = C * q1 }} {masses}"),
+        ),
+        (
+            "",
+            "",
+            "bodies { #[x] rod: m1 at C * q1 axis e3 inertia b }".to_string(),
+        ),
     ];
     for (params, links, rest) in &cases {
-        let e = with_item(params, links, rest).unwrap_or_else(|| panic!("{params}{links}{rest}: accepted"));
+        let e = with_item(params, links, rest)
+            .unwrap_or_else(|| panic!("{params}{links}{rest}: accepted"));
         assert!(e.contains("only doc comments may be written"), "{e}");
         assert_eq!(e.lines().count(), 1, "{e}");
     }
-    let documented = "parameters { /// The mass.\n m1: mass = 0.2, /// Damping.\n b: damping = 0.1 } \
+    let documented =
+        "parameters { /// The mass.\n m1: mass = 0.2, /// Damping.\n b: damping = 0.1 } \
         links { /// The arm.\n q1: S1 } definitions { /// Its direction.\n a = C * q1 } \
         masses { /// The tip.\n tip: m1 at a } friction { /// Bearing.\n b on q1 } \
         torques { /// The motor's torque.\n u on q1 }";
@@ -385,8 +405,10 @@ fn number_suffixes_are_refused_alike_in_defaults_and_positions() {
 
 #[test]
 fn an_unknown_name_in_the_hat_map_is_one_error() {
-    let e = errors("parameters { m1: mass = 0.2 } links { q1: S1 } masses { tip: m1 at S(q9) * e3 + C * q1 }")
-        .expect("refused");
+    let e = errors(
+        "parameters { m1: mass = 0.2 } links { q1: S1 } masses { tip: m1 at S(q9) * e3 + C * q1 }",
+    )
+    .expect("refused");
     assert!(e.contains("unknown name `q9`"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
 }
@@ -411,7 +433,12 @@ fn fixed_matrices_are_only_the_named_ones() {
     assert_eq!(d.at(2, 1), &int(1));
     assert!(d.at(2, 0).is_zero() && d.at(0, 0).is_zero());
     let q = crate::mechanics::link_symbols(&[super::Manifold::S1]);
-    let qv = crate::symbolic::poly::PMat::column(q[0].q.iter().map(|&x| crate::symbolic::poly::Poly::sym(x)).collect());
+    let qv = crate::symbolic::poly::PMat::column(
+        q[0].q
+            .iter()
+            .map(|&x| crate::symbolic::poly::Poly::sym(x))
+            .collect(),
+    );
     assert!(s.mul(&qv).dot(&qv).is_zero(), "S q ⊥ q");
     assert!(!s.mul(&qv).is_zero());
 }

@@ -373,4 +373,3 @@ impl Scope {
         self.names.get(n).copied()
     }
 }
-

@@ -5,6 +5,7 @@
 //! constant empty: the type exists only in a crate that does not compile, so none is ever run
 //! or read (as thiserror's fallback impls do).
 
+use super::FORWARDED;
 use crate::parse::ast::{self, Section};
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -195,10 +196,7 @@ fn inherent(f: &Fallback) -> TokenStream {
         ..
     } = sizes(f);
     let v = |n: &TokenStream| quote!(&#na::SVector<Scalar, #n>);
-    let (q, u) = (v(&nq), v(&nu));
-    let m = quote!(#na::SMatrix<Scalar, #nq, #nq>);
-    let out = quote!(#na::SVector<Scalar, #nq>);
-    let jac = quote!(#krate::Jacobians<Scalar, #nq, #nu>);
+    let q = v(&nq);
     let never = quote!({ ::core::unreachable!() });
     let per_link = f.dims.iter().flat_map(|d| {
         let n = d.links.len();
@@ -223,6 +221,11 @@ fn inherent(f: &Fallback) -> TokenStream {
             pub fn positions<const __NQ: usize, const __N: usize>(&self, q: #q) -> [#na::Vector3<Scalar>; __N] #never
         },
     };
+    let forwarded = FORWARDED.iter().map(|fw| {
+        let (n, params, ret) = fw.signature(krate, &nq, &nu);
+        let generics = if fw.takes_input() { &gu } else { &g };
+        quote!(pub fn #n #generics (&self, #params) -> #ret #never)
+    });
     let consts = constants(f);
     quote! {
         #[allow(dead_code, non_snake_case)]
@@ -234,20 +237,9 @@ fn inherent(f: &Fallback) -> TokenStream {
         impl<Scalar: #na::RealField + Copy> #name<Scalar> {
             #positions
             #(#per_link)*
-            pub fn kinetic_energy #g (&self, q: #q, qd: #q) -> Scalar #never
-            pub fn potential_energy #g (&self, q: #q) -> Scalar #never
             pub fn energy #g (&self, q: #q, qd: #q) -> Scalar #never
             pub fn lagrangian #g (&self, q: #q, qd: #q) -> Scalar #never
-            pub fn kinetic_gradient #g (&self, q: #q, qd: #q) -> #out #never
-            pub fn potential_gradient #g (&self, q: #q) -> #out #never
-            pub fn generalized_force #gu (&self, q: #q, qd: #q, input: #u) -> #out #never
-            pub fn generalized_force_velocity_jacobian #gu (&self, q: #q, qd: #q, input: #u) -> #m #never
-            pub fn momentum_jacobian #g (&self, q: #q, qd: #q) -> #m #never
-            pub fn kinetic_gradient_jacobians #g (&self, q: #q, qd: #q) -> (#m, #m) #never
-            pub fn mass_matrix #g (&self, q: #q) -> #m #never
-            pub fn residual #gu (&self, q: #q, qd: #q, qdd: #q, input: #u) -> #out #never
-            pub fn forward_dynamics #gu (&self, q: #q, qd: #q, input: #u) -> #out #never
-            pub fn forward_dynamics_jacobians #gu (&self, q: #q, qd: #q, input: #u) -> #jac #never
+            #(#forwarded)*
         }
     }
 }
@@ -296,10 +288,12 @@ fn model_impl(f: &Fallback) -> TokenStream {
         ..
     } = sizes(f);
     let v = |n: &TokenStream| quote!(&#na::SVector<Scalar, #n>);
-    let (q, u) = (v(&nq), v(&nu));
-    let m = quote!(#na::SMatrix<Scalar, #nq, #nq>);
-    let out = quote!(#na::SVector<Scalar, #nq>);
+    let q = v(&nq);
     let never = quote!({ ::core::unreachable!() });
+    let forwarded = FORWARDED.iter().map(|fw| {
+        let (n, params, ret) = fw.signature(krate, &nq, &nu);
+        quote!(fn #n(&self, #params) -> #ret #never)
+    });
     quote! {
         #[allow(unused_variables, clippy::all)]
         impl<Scalar: #na::RealField + Copy, #generics> #krate::Model<#nq, #nu> for #name<Scalar> {
@@ -318,18 +312,7 @@ fn model_impl(f: &Fallback) -> TokenStream {
             fn parameter(&self, index: usize) -> ::core::option::Option<Scalar> #never
             fn set_parameter(&mut self, index: usize, value: Scalar) -> bool #never
             fn mass_positions(&self, q: #q) -> ::std::vec::Vec<#na::Vector3<Scalar>> #never
-            fn kinetic_energy(&self, q: #q, qd: #q) -> Scalar #never
-            fn potential_energy(&self, q: #q) -> Scalar #never
-            fn kinetic_gradient(&self, q: #q, qd: #q) -> #out #never
-            fn potential_gradient(&self, q: #q) -> #out #never
-            fn generalized_force(&self, q: #q, qd: #q, input: #u) -> #out #never
-            fn generalized_force_velocity_jacobian(&self, q: #q, qd: #q, input: #u) -> #m #never
-            fn momentum_jacobian(&self, q: #q, qd: #q) -> #m #never
-            fn kinetic_gradient_jacobians(&self, q: #q, qd: #q) -> (#m, #m) #never
-            fn mass_matrix(&self, q: #q) -> #m #never
-            fn residual(&self, q: #q, qd: #q, qdd: #q, input: #u) -> #out #never
-            fn forward_dynamics(&self, q: #q, qd: #q, input: #u) -> #out #never
-            fn forward_dynamics_jacobians(&self, q: #q, qd: #q, input: #u) -> #krate::Jacobians<Scalar, #nq, #nu> #never
+            #(#forwarded)*
         }
 
         impl<#generics> #krate::WithScalar<#nq, #nu> for #name<f64> {

@@ -71,6 +71,17 @@ fn doc_text(attrs: &[syn::Attribute]) -> String {
     lines.join("\n")
 }
 
+/// The sizes and paths every part of the emitted items uses.
+struct Common<'a> {
+    m: &'a Checked,
+    krate: &'a TokenStream,
+    /// `<runtime>::__private::nalgebra`.
+    na: TokenStream,
+    nq: usize,
+    nu: usize,
+    dof: usize,
+}
+
 /// Emits everything for a derived model.
 pub fn emit(
     m: &Checked,
@@ -79,9 +90,15 @@ pub fn emit(
     latex: &str,
 ) -> (TokenStream, Vec<(String, rust::Ops)>) {
     let names = Names::new(m);
-    let nq: usize = mech.links.iter().map(|l| l.q.len()).sum();
-    let nu = m.torques.len() + m.motors.len();
-    let dof: usize = mech.manifolds.iter().map(|x| x.dim()).sum();
+    let krate = &m.krate;
+    let sh = Common {
+        m,
+        krate,
+        na: quote!(#krate::__private::nalgebra),
+        nq: mech.links.iter().map(|l| l.q.len()).sum(),
+        nu: m.torques.len() + m.motors.len(),
+        dof: mech.manifolds.iter().map(|x| x.dim()).sum(),
+    };
     let offsets: Vec<usize> = mech
         .links
         .iter()
@@ -91,44 +108,13 @@ pub fn emit(
             Some(o)
         })
         .collect();
-
     let ctx = rust::Ctx {
         krate: m.krate.clone(),
         offsets,
-        nq,
+        nq: sh.nq,
     };
     let methods = rust::methods(&ctx, &names, mech);
-
-    let name = &m.name;
-    let vis = &m.vis;
-    let krate = &m.krate;
-    let na = quote!(#krate::__private::nalgebra);
-    let attrs = &m.attrs;
-
-    let method_tokens: Vec<&TokenStream> = methods.iter().map(|x| &x.tokens).collect();
-    let inherent = |ms: &[&TokenStream], na: &TokenStream| {
-        quote! {
-            #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
-            impl<Scalar: #na::RealField + Copy> #name<Scalar> {
-                #(#ms)*
-
-                /// Total energy `T + U`.
-                #[inline]
-                #[must_use]
-                pub fn energy(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
-                    self.kinetic_energy(q, qd) + self.potential_energy(q)
-                }
-
-                /// The Lagrangian `T − U`.
-                #[inline]
-                #[must_use]
-                pub fn lagrangian(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
-                    self.kinetic_energy(q, qd) - self.potential_energy(q)
-                }
-            }
-        }
-    };
-    let inherent_impl = inherent(&method_tokens, &na);
+    let inherent_impl = inherent(&sh, &methods);
     // The source users read names the runtime as `::furuta_core`, not the `$crate` it was
     // expanded with.
     let generated = pretty(&with_runtime_path(
@@ -136,8 +122,62 @@ pub fn emit(
         &m.krate,
         &quote!(::furuta_core),
     ));
+    let definition = definition(&sh, mech, text);
+    let forms = Forms {
+        text,
+        latex,
+        generated: &generated,
+    };
+    let constants = constants(&sh, mech, &names, &methods, &forms);
+    let model = model_impl(&sh);
+    let tokens = quote! {
+        #definition
+        #constants
+        #inherent_impl
+        #model
+    };
+    let op_list = methods.iter().map(|x| (x.name.clone(), x.ops)).collect();
+    (tokens, op_list)
+}
 
-    // Parameters.
+/// The generated methods, `energy` and `lagrangian`: the source shown as `GENERATED_RUST`.
+fn inherent(sh: &Common, methods: &[rust::Method]) -> TokenStream {
+    let (name, na, nq) = (&sh.m.name, &sh.na, sh.nq);
+    let ms = methods.iter().map(|x| &x.tokens);
+    quote! {
+        #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
+        impl<Scalar: #na::RealField + Copy> #name<Scalar> {
+            #(#ms)*
+
+            /// Total energy `T + U`.
+            #[inline]
+            #[must_use]
+            pub fn energy(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
+                self.kinetic_energy(q, qd) + self.potential_energy(q)
+            }
+
+            /// The Lagrangian `T − U`.
+            #[inline]
+            #[must_use]
+            pub fn lagrangian(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
+                self.kinetic_energy(q, qd) - self.potential_energy(q)
+            }
+        }
+    }
+}
+
+/// The struct (a documented field per parameter), its `Default`, `new` and `WithScalar`.
+fn definition(sh: &Common, mech: &Mechanics, text: &str) -> TokenStream {
+    let Common {
+        m,
+        krate,
+        na,
+        nq,
+        nu,
+        dof,
+        ..
+    } = sh;
+    let (name, vis, attrs) = (&m.name, &m.vis, &m.attrs);
     let fields = m.params.iter().map(|p| {
         let n = &p.name;
         let docs = &p.docs;
@@ -158,63 +198,12 @@ pub fn emit(
     } else {
         (fields.collect(), defaults.collect())
     };
-    let param_infos = m.params.iter().map(|p| {
-        let n = p.name.to_string();
-        let kind = format_ident!("{}", p.kind.runtime_name());
-        let v = proc_macro2::Literal::f64_suffixed(p.default);
-        let doc = doc_text(&p.docs);
-        quote!(#krate::ParameterInfo { name: #n, kind: #krate::ParameterKind::#kind, default: #v, doc: #doc })
-    });
-    let get_arms = m.params.iter().enumerate().map(|(i, p)| {
-        let n = &p.name;
-        quote!(#i => ::core::option::Option::Some(self.#n))
-    });
-    let set_arms = m.params.iter().enumerate().map(|(i, p)| {
-        let n = &p.name;
-        quote!(#i => { self.#n = value; true })
-    });
-    let manifolds = mech.manifolds.iter().map(|x| match x {
-        Manifold::S1 => quote!(#krate::Manifold::S1),
-        Manifold::S2 => quote!(#krate::Manifold::S2),
-    });
-    let link_names = m.links.iter().map(|l| l.name.to_string());
-    let torque_names = names.inputs.iter();
-    let torque_docs = m
-        .torques
-        .iter()
-        .map(|t| doc_text(&t.docs))
-        .chain(m.motors.iter().map(|t| doc_text(&t.docs)));
-    let torque_links = m
-        .torques
-        .iter()
-        .map(|t| t.link)
-        .chain(m.motors.iter().map(|t| t.link));
-    let mass_names = m.masses.iter().map(|a| a.name.to_string());
-    let manifold_str = mech
-        .manifolds
-        .iter()
-        .map(|x| x.name())
-        .collect::<Vec<_>>()
-        .join("x");
-    // The first paragraph of the doc comment, which may wrap over several lines, as one line.
-    let description = doc_text(attrs)
-        .lines()
-        .take_while(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ");
-    let ops = methods.iter().map(|x| {
-        let n = &x.name;
-        let (a, mu, d, s) = (x.ops.add, x.ops.mul, x.ops.div, x.ops.sqrt);
-        quote!((#n, #krate::OpCount { add: #a, mul: #mu, div: #d, sqrt: #s }))
-    });
+    let manifold_str = manifold_name(mech);
     let struct_doc = format!(
         "\n\n# Derived equations\n\nGenerated by `furuta::pendulum!` on {manifold_str} \
          ({nq} ambient coordinates, {dof} degrees of freedom, {nu} inputs).\n\n```text\n{text}```\n"
     );
-    let type_name = name.to_string();
-    let op_list = methods.iter().map(|x| (x.name.clone(), x.ops)).collect();
-
-    let tokens = quote! {
+    quote! {
         #(#attrs)*
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, PartialEq)]
@@ -241,7 +230,85 @@ pub fn emit(
         impl #krate::WithScalar<#nq, #nu> for #name<f64> {
             type With<Scalar: #na::RealField + Copy> = #name<Scalar>;
         }
+    }
+}
 
+/// The configuration manifold's name, e.g. `S1xS2`.
+fn manifold_name(mech: &Mechanics) -> String {
+    mech.manifolds
+        .iter()
+        .map(|x| x.name())
+        .collect::<Vec<_>>()
+        .join("x")
+}
+
+/// The derived forms and the generated source, as the constants show them.
+struct Forms<'a> {
+    text: &'a str,
+    latex: &'a str,
+    generated: &'a str,
+}
+
+/// The inherent constants: names, sizes, parameters, derived forms, operation counts.
+fn constants(
+    sh: &Common,
+    mech: &Mechanics,
+    names: &Names,
+    methods: &[rust::Method],
+    forms: &Forms,
+) -> TokenStream {
+    let Common {
+        m,
+        krate,
+        nq,
+        nu,
+        dof,
+        ..
+    } = sh;
+    let Forms {
+        text,
+        latex,
+        generated,
+    } = forms;
+    let name = &m.name;
+    let param_infos = m.params.iter().map(|p| {
+        let n = p.name.to_string();
+        let kind = format_ident!("{}", p.kind.runtime_name());
+        let v = proc_macro2::Literal::f64_suffixed(p.default);
+        let doc = doc_text(&p.docs);
+        quote!(#krate::ParameterInfo { name: #n, kind: #krate::ParameterKind::#kind, default: #v, doc: #doc })
+    });
+    let manifolds = mech.manifolds.iter().map(|x| match x {
+        Manifold::S1 => quote!(#krate::Manifold::S1),
+        Manifold::S2 => quote!(#krate::Manifold::S2),
+    });
+    let link_names = m.links.iter().map(|l| l.name.to_string());
+    let torque_names = names.inputs.iter();
+    let torque_docs = m
+        .torques
+        .iter()
+        .map(|t| doc_text(&t.docs))
+        .chain(m.motors.iter().map(|t| doc_text(&t.docs)));
+    let torque_links = m
+        .torques
+        .iter()
+        .map(|t| t.link)
+        .chain(m.motors.iter().map(|t| t.link));
+    let mass_names = m.masses.iter().map(|a| a.name.to_string());
+    let manifold_str = manifold_name(mech);
+    // The first paragraph of the doc comment, which may wrap over several lines, as one line.
+    let description = doc_text(&m.attrs)
+        .lines()
+        .take_while(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ");
+    let ops = methods.iter().map(|x| {
+        let n = &x.name;
+        let (a, mu, d, s) = (x.ops.add, x.ops.mul, x.ops.div, x.ops.sqrt);
+        quote!((#n, #krate::OpCount { add: #a, mul: #mu, div: #d, sqrt: #s }))
+    });
+    let type_name = name.to_string();
+    quote! {
         #[allow(non_snake_case)]
         impl<Scalar> #name<Scalar> {
             /// The model's type name.
@@ -279,9 +346,163 @@ pub fn emit(
             /// Arithmetic operations performed by each generated method.
             pub const OPS: &'static [(&'static str, #krate::OpCount)] = &[#(#ops),*];
         }
+    }
+}
 
-        #inherent_impl
+/// One method of the `Model` trait that the generated type implements by calling its inherent
+/// method of the same name: the name, the vector arguments after `&self`, the return type.
+pub(crate) struct Forwarded {
+    /// The method's name.
+    pub name: &'static str,
+    /// Its arguments, among `q`, `qd`, `qdd` (length NQ) and `input` (length NU).
+    pub args: &'static [&'static str],
+    /// Its return type.
+    pub ret: Returns,
+}
 
+/// What a forwarded method returns.
+#[derive(Clone, Copy)]
+pub(crate) enum Returns {
+    /// `Scalar`.
+    Scalar,
+    /// An NQ-vector.
+    Vector,
+    /// An NQ × NQ matrix.
+    Matrix,
+    /// Two NQ × NQ matrices.
+    Matrices,
+    /// `Jacobians<Scalar, NQ, NU>`.
+    Jacobians,
+}
+
+/// The `Model` methods forwarded to the inherent methods.
+pub(crate) const FORWARDED: &[Forwarded] = &[
+    Forwarded {
+        name: "kinetic_energy",
+        args: &["q", "qd"],
+        ret: Returns::Scalar,
+    },
+    Forwarded {
+        name: "potential_energy",
+        args: &["q"],
+        ret: Returns::Scalar,
+    },
+    Forwarded {
+        name: "kinetic_gradient",
+        args: &["q", "qd"],
+        ret: Returns::Vector,
+    },
+    Forwarded {
+        name: "potential_gradient",
+        args: &["q"],
+        ret: Returns::Vector,
+    },
+    Forwarded {
+        name: "generalized_force",
+        args: &["q", "qd", "input"],
+        ret: Returns::Vector,
+    },
+    Forwarded {
+        name: "generalized_force_velocity_jacobian",
+        args: &["q", "qd", "input"],
+        ret: Returns::Matrix,
+    },
+    Forwarded {
+        name: "momentum_jacobian",
+        args: &["q", "qd"],
+        ret: Returns::Matrix,
+    },
+    Forwarded {
+        name: "kinetic_gradient_jacobians",
+        args: &["q", "qd"],
+        ret: Returns::Matrices,
+    },
+    Forwarded {
+        name: "mass_matrix",
+        args: &["q"],
+        ret: Returns::Matrix,
+    },
+    Forwarded {
+        name: "residual",
+        args: &["q", "qd", "qdd", "input"],
+        ret: Returns::Vector,
+    },
+    Forwarded {
+        name: "forward_dynamics",
+        args: &["q", "qd", "input"],
+        ret: Returns::Vector,
+    },
+    Forwarded {
+        name: "forward_dynamics_jacobians",
+        args: &["q", "qd", "input"],
+        ret: Returns::Jacobians,
+    },
+];
+
+impl Forwarded {
+    /// The signature's parts: the name, `q: &SVector<…>, …` and the return type, for sizes `nq`
+    /// and `nu` (literals or const generics).
+    pub(crate) fn signature(
+        &self,
+        krate: &TokenStream,
+        nq: &TokenStream,
+        nu: &TokenStream,
+    ) -> (proc_macro2::Ident, TokenStream, TokenStream) {
+        let na = quote!(#krate::__private::nalgebra);
+        let name = format_ident!("{}", self.name);
+        let params = self.args.iter().map(|a| {
+            let n = format_ident!("{}", a);
+            let len = if *a == "input" { nu } else { nq };
+            quote!(#n: &#na::SVector<Scalar, #len>)
+        });
+        let m = quote!(#na::SMatrix<Scalar, #nq, #nq>);
+        let ret = match self.ret {
+            Returns::Scalar => quote!(Scalar),
+            Returns::Vector => quote!(#na::SVector<Scalar, #nq>),
+            Returns::Matrix => m,
+            Returns::Matrices => quote!((#m, #m)),
+            Returns::Jacobians => quote!(#krate::Jacobians<Scalar, #nq, #nu>),
+        };
+        (name, quote!(#(#params),*), ret)
+    }
+
+    /// True when the method takes the input vector.
+    pub(crate) fn takes_input(&self) -> bool {
+        self.args.contains(&"input")
+    }
+}
+
+/// The `Model` implementation: the constants and the accessors, the rest forwarded.
+fn model_impl(sh: &Common) -> TokenStream {
+    let Common {
+        m,
+        krate,
+        na,
+        nq,
+        nu,
+        dof,
+    } = sh;
+    let name = &m.name;
+    let get_arms = m.params.iter().enumerate().map(|(i, p)| {
+        let n = &p.name;
+        quote!(#i => ::core::option::Option::Some(self.#n))
+    });
+    let set_arms = m.params.iter().enumerate().map(|(i, p)| {
+        let n = &p.name;
+        quote!(#i => { self.#n = value; true })
+    });
+    let (nq_t, nu_t) = (quote!(#nq), quote!(#nu));
+    let forwarded = FORWARDED.iter().map(|f| {
+        let (n, params, ret) = f.signature(krate, &nq_t, &nu_t);
+        let args = f.args.iter().map(|a| format_ident!("{}", a));
+        quote! {
+            #[inline]
+            fn #n(&self, #params) -> #ret {
+                Self::#n(self, #(#args),*)
+            }
+        }
+    });
+    quote! {
         impl<Scalar: #na::RealField + Copy> #krate::Model<#nq, #nu> for #name<Scalar> {
             type Scalar = Scalar;
             const NAME: &'static str = Self::NAME;
@@ -313,71 +534,7 @@ pub fn emit(
             fn mass_positions(&self, q: &#na::SVector<Scalar, #nq>) -> ::std::vec::Vec<#na::Vector3<Scalar>> {
                 ::std::vec::Vec::from(Self::positions(self, q))
             }
-            #[inline]
-            fn kinetic_energy(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
-                Self::kinetic_energy(self, q, qd)
-            }
-            #[inline]
-            fn potential_energy(&self, q: &#na::SVector<Scalar, #nq>) -> Scalar {
-                Self::potential_energy(self, q)
-            }
-            #[inline]
-            fn kinetic_gradient(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> #na::SVector<Scalar, #nq> {
-                Self::kinetic_gradient(self, q, qd)
-            }
-            #[inline]
-            fn potential_gradient(&self, q: &#na::SVector<Scalar, #nq>) -> #na::SVector<Scalar, #nq> {
-                Self::potential_gradient(self, q)
-            }
-            #[inline]
-            fn generalized_force(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>, input: &#na::SVector<Scalar, #nu>) -> #na::SVector<Scalar, #nq> {
-                Self::generalized_force(self, q, qd, input)
-            }
-            #[inline]
-            fn generalized_force_velocity_jacobian(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>, input: &#na::SVector<Scalar, #nu>) -> #na::SMatrix<Scalar, #nq, #nq> {
-                Self::generalized_force_velocity_jacobian(self, q, qd, input)
-            }
-            #[inline]
-            fn momentum_jacobian(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> #na::SMatrix<Scalar, #nq, #nq> {
-                Self::momentum_jacobian(self, q, qd)
-            }
-            #[inline]
-            fn kinetic_gradient_jacobians(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> (#na::SMatrix<Scalar, #nq, #nq>, #na::SMatrix<Scalar, #nq, #nq>) {
-                Self::kinetic_gradient_jacobians(self, q, qd)
-            }
-            #[inline]
-            fn mass_matrix(&self, q: &#na::SVector<Scalar, #nq>) -> #na::SMatrix<Scalar, #nq, #nq> {
-                Self::mass_matrix(self, q)
-            }
-            #[inline]
-            fn residual(
-                &self,
-                q: &#na::SVector<Scalar, #nq>,
-                qd: &#na::SVector<Scalar, #nq>,
-                qdd: &#na::SVector<Scalar, #nq>,
-                input: &#na::SVector<Scalar, #nu>,
-            ) -> #na::SVector<Scalar, #nq> {
-                Self::residual(self, q, qd, qdd, input)
-            }
-            #[inline]
-            fn forward_dynamics(
-                &self,
-                q: &#na::SVector<Scalar, #nq>,
-                qd: &#na::SVector<Scalar, #nq>,
-                input: &#na::SVector<Scalar, #nu>,
-            ) -> #na::SVector<Scalar, #nq> {
-                Self::forward_dynamics(self, q, qd, input)
-            }
-            #[inline]
-            fn forward_dynamics_jacobians(
-                &self,
-                q: &#na::SVector<Scalar, #nq>,
-                qd: &#na::SVector<Scalar, #nq>,
-                input: &#na::SVector<Scalar, #nu>,
-            ) -> #krate::Jacobians<Scalar, #nq, #nu> {
-                Self::forward_dynamics_jacobians(self, q, qd, input)
-            }
+            #(#forwarded)*
         }
-    };
-    (tokens, op_list)
+    }
 }

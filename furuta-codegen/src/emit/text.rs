@@ -301,10 +301,9 @@ impl Render<'_> {
                     }
                     (self.named("R", "R", &name), rm)
                 }
-                RotationKind::Axis { axis, .. } => (
-                    self.named("axis", "u", &name),
-                    lower(axis, &mech.links),
-                ),
+                RotationKind::Axis { axis, .. } => {
+                    (self.named("axis", "u", &name), lower(axis, &mech.links))
+                }
             };
             self.matrix_line(&lhs, &mat);
         }
@@ -344,7 +343,14 @@ impl Render<'_> {
         }
         for i in 0..nl {
             if !mech.tau[i].is_zero() {
-                let lhs = self.indexed(if self.style() == Style::Text { "tau" } else { "\\tau" }, &(i + 1).to_string());
+                let lhs = self.indexed(
+                    if self.style() == Style::Text {
+                        "tau"
+                    } else {
+                        "\\tau"
+                    },
+                    &(i + 1).to_string(),
+                );
                 self.matrix_line(&lhs, &mech.tau[i]);
             }
         }
@@ -424,7 +430,10 @@ impl Render<'_> {
                         Manifold::S1 => "S",
                         Manifold::S2 => "x",
                     };
-                    (format!("{qi}''"), format!("{w} {turn} {qi} - |{qi}'|^2 {qi}"))
+                    (
+                        format!("{qi}''"),
+                        format!("{w} {turn} {qi} - |{qi}'|^2 {qi}"),
+                    )
                 }
                 Style::Latex => {
                     let q = self.link_tex(i);

@@ -107,4 +107,3 @@ pub fn link_symbols(manifolds: &[Manifold]) -> Vec<LinkSyms> {
         })
         .collect()
 }
-

@@ -286,11 +286,7 @@ pub fn build(m: &Checked, cx: &mut Diagnostics) -> Option<Mechanics> {
     let t_ext = links.kinetic(&mass_blocks);
     let kinetic = links.tangent(&t_ext);
     let potential = links.potential(m, &positions, &mass_values);
-    let grad_t: Vec<PMat> = links
-        .syms
-        .iter()
-        .map(|l| gradient(&t_ext, &l.q))
-        .collect();
+    let grad_t: Vec<PMat> = links.syms.iter().map(|l| gradient(&t_ext, &l.q)).collect();
     let f_terms = links.f_terms(&grad_t, &mass_blocks);
     let grad_u: Vec<PMat> = links
         .syms

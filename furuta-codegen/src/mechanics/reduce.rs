@@ -21,7 +21,11 @@ fn tangent_basis(links: &Links, i: usize) -> PMat {
 fn with_normal_term(links: &Links, i: usize, block: PMat, m_ii: &PMat) -> PMat {
     let q = column(&links.syms[i].q);
     let third = Poly::constant(Coeff::new(1.into(), 3.into()));
-    let lambda = m_ii.at(0, 0).add(m_ii.at(1, 1)).add(m_ii.at(2, 2)).mul(&third);
+    let lambda = m_ii
+        .at(0, 0)
+        .add(m_ii.at(1, 1))
+        .add(m_ii.at(2, 2))
+        .mul(&third);
     block.add(&q.mul(&q.transpose()).scale(&lambda))
 }
 

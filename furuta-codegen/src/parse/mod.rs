@@ -218,11 +218,7 @@ impl Parse for Torque {
             .parse::<kw::on>()
             .map_err(|e| syn::Error::new(e.span(), msg::expected_link_after_on()))?;
         let link: Ident = input.parse()?;
-        Ok(Torque {
-            docs,
-            name,
-            link,
-        })
+        Ok(Torque { docs, name, link })
     }
 }
 
@@ -243,18 +239,17 @@ impl Parse for Body {
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
-        input.parse::<kw::at>().map_err(|e| {
-            syn::Error::new(e.span(), msg::expected_body_position())
-        })?;
+        input
+            .parse::<kw::at>()
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_body_position()))?;
         let position = parse_expr(input)?;
         let rotation = if input.peek(kw::axes) {
             let keyword = input.parse::<kw::axes>()?.span;
             let (axes, axes_span) = bracketed_exprs(input, msg::expected_axes())?;
-            input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(e.span(), msg::expected_frame_inertia())
-            })?;
-            let (moments, moments_span) =
-                bracketed_exprs(input, msg::expected_moments())?;
+            input
+                .parse::<kw::inertia>()
+                .map_err(|e| syn::Error::new(e.span(), msg::expected_frame_inertia()))?;
+            let (moments, moments_span) = bracketed_exprs(input, msg::expected_moments())?;
             BodyRotation::Frame {
                 keyword,
                 axes,
@@ -265,9 +260,9 @@ impl Parse for Body {
         } else if input.peek(kw::axis) {
             let keyword = input.parse::<kw::axis>()?.span;
             let axis = parse_expr(input)?;
-            input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(e.span(), msg::expected_axis_inertia())
-            })?;
+            input
+                .parse::<kw::inertia>()
+                .map_err(|e| syn::Error::new(e.span(), msg::expected_axis_inertia()))?;
             let moment = parse_expr(input)?;
             BodyRotation::Axis {
                 keyword,
@@ -291,15 +286,11 @@ impl Parse for Definition {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input.parse::<Token![=]>().map_err(|e| {
-            syn::Error::new(e.span(), msg::expected_definition())
-        })?;
+        input
+            .parse::<Token![=]>()
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_definition()))?;
         let value = parse_expr(input)?;
-        Ok(Definition {
-            docs,
-            name,
-            value,
-        })
+        Ok(Definition { docs, name, value })
     }
 }
 
@@ -307,9 +298,9 @@ impl Parse for Friction {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let coefficient = parse_expr(input)?;
-        input.parse::<kw::on>().map_err(|e| {
-            syn::Error::new(e.span(), msg::expected_damped_link())
-        })?;
+        input
+            .parse::<kw::on>()
+            .map_err(|e| syn::Error::new(e.span(), msg::expected_damped_link()))?;
         let link: Ident = input.parse()?;
         Ok(Friction {
             docs,

@@ -67,7 +67,10 @@ mod tests {
         );
         // Trailing zeros of the fraction do not count against the limit.
         let long = format!("0.5{}", "0".repeat(1000));
-        assert_eq!(parse_decimal(&long), Some(BigRational::new(1.into(), 2.into())));
+        assert_eq!(
+            parse_decimal(&long),
+            Some(BigRational::new(1.into(), 2.into()))
+        );
     }
 
     #[test]
@@ -80,7 +83,10 @@ mod tests {
             parse_decimal("1e-3"),
             Some(BigRational::new(1.into(), 1000.into()))
         );
-        assert_eq!(parse_decimal("2.5E2"), Some(BigRational::from_integer(250.into())));
+        assert_eq!(
+            parse_decimal("2.5E2"),
+            Some(BigRational::from_integer(250.into()))
+        );
         assert_eq!(parse_decimal("x"), None);
     }
 }
