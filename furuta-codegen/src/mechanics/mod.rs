@@ -172,14 +172,13 @@ impl Links {
     /// `T = ½ Σ_ij q̇_iᵀ m_ij q̇_j`, not simplified (its gradient is taken before).
     fn kinetic(&self, blocks: &[Vec<PMat>]) -> Poly {
         let half = Poly::constant(Coeff::new(1.into(), 2.into()));
-        let nl = self.syms.len();
         let mut t = Poly::zero();
-        for i in 0..nl {
-            for j in i..nl {
+        for (i, row) in blocks.iter().enumerate() {
+            for (j, block) in row.iter().enumerate().skip(i) {
                 let term = self
                     .qd(i)
                     .transpose()
-                    .mul(&blocks[i][j])
+                    .mul(block)
                     .mul(&self.qd(j))
                     .data
                     .remove(0);
@@ -204,12 +203,13 @@ impl Links {
 
     /// `F_i = Σ_j ṁ_ij q̇_j − ∂T/∂q_i`.
     fn f_terms(&self, grad_t: &[PMat], blocks: &[Vec<PMat>]) -> Vec<PMat> {
-        let nl = self.syms.len();
-        (0..nl)
-            .map(|i| {
-                let mut f = grad_t[i].map(Poly::neg);
-                for j in 0..nl {
-                    let mdot = blocks[i][j].map(|p| time_derivative(p, &self.syms));
+        grad_t
+            .iter()
+            .zip(blocks)
+            .map(|(g, row)| {
+                let mut f = g.map(Poly::neg);
+                for (j, block) in row.iter().enumerate() {
+                    let mdot = block.map(|p| time_derivative(p, &self.syms));
                     f = f.add(&mdot.mul(&self.qd(j)));
                 }
                 f.map(|p| self.tangent(p))

@@ -78,9 +78,7 @@ impl Parse for Model {
         }
         let attrs = input.call(Attribute::parse_outer)?;
         let vis: Visibility = input.parse()?;
-        input
-            .parse::<kw::model>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_model()))?;
+        expect::<kw::model>(input, msg::expected_model())?;
         let name: Ident = input.parse()?;
         let body;
         braced!(body in input);
@@ -100,6 +98,13 @@ impl Parse for Model {
             sections,
         })
     }
+}
+
+/// Parses a `T` (a keyword or token), or fails with `message` at the token found instead.
+fn expect<T: Parse>(input: ParseStream, message: &str) -> syn::Result<T> {
+    input
+        .parse::<T>()
+        .map_err(|e| syn::Error::new(e.span(), message))
 }
 
 /// The doc comments before an item; any other attribute is refused at its span (it would be
@@ -197,9 +202,7 @@ impl Parse for Mass {
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
-        input
-            .parse::<kw::at>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_mass_position()))?;
+        expect::<kw::at>(input, msg::expected_mass_position())?;
         let position = parse_expr(input)?;
         Ok(Mass {
             docs,
@@ -214,9 +217,7 @@ impl Parse for Torque {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input
-            .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_link_after_on()))?;
+        expect::<kw::on>(input, msg::expected_link_after_on())?;
         let link: Ident = input.parse()?;
         Ok(Torque { docs, name, link })
     }
@@ -239,16 +240,12 @@ impl Parse for Body {
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
-        input
-            .parse::<kw::at>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_body_position()))?;
+        expect::<kw::at>(input, msg::expected_body_position())?;
         let position = parse_expr(input)?;
         let rotation = if input.peek(kw::axes) {
             let keyword = input.parse::<kw::axes>()?.span;
             let (axes, axes_span) = bracketed_exprs(input, msg::expected_axes())?;
-            input
-                .parse::<kw::inertia>()
-                .map_err(|e| syn::Error::new(e.span(), msg::expected_frame_inertia()))?;
+            expect::<kw::inertia>(input, msg::expected_frame_inertia())?;
             let (moments, moments_span) = bracketed_exprs(input, msg::expected_moments())?;
             BodyRotation::Frame {
                 keyword,
@@ -260,9 +257,7 @@ impl Parse for Body {
         } else if input.peek(kw::axis) {
             let keyword = input.parse::<kw::axis>()?.span;
             let axis = parse_expr(input)?;
-            input
-                .parse::<kw::inertia>()
-                .map_err(|e| syn::Error::new(e.span(), msg::expected_axis_inertia()))?;
+            expect::<kw::inertia>(input, msg::expected_axis_inertia())?;
             let moment = parse_expr(input)?;
             BodyRotation::Axis {
                 keyword,
@@ -286,9 +281,7 @@ impl Parse for Definition {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input
-            .parse::<Token![=]>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_definition()))?;
+        expect::<Token![=]>(input, msg::expected_definition())?;
         let value = parse_expr(input)?;
         Ok(Definition { docs, name, value })
     }
@@ -298,9 +291,7 @@ impl Parse for Friction {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let coefficient = parse_expr(input)?;
-        input
-            .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_damped_link()))?;
+        expect::<kw::on>(input, msg::expected_damped_link())?;
         let link: Ident = input.parse()?;
         Ok(Friction {
             docs,
@@ -314,9 +305,7 @@ impl Parse for Motor {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input
-            .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_link_after_on()))?;
+        expect::<kw::on>(input, msg::expected_link_after_on())?;
         let link: Ident = input.parse()?;
         if !input.peek(syn::token::Paren) {
             return Err(input.error(msg::expected_motor_constants()));
@@ -424,9 +413,7 @@ fn parse_unary(input: ParseStream) -> syn::Result<Expr> {
     while input.peek(Token![^]) {
         let span = input.span();
         input.parse::<Token![^]>()?;
-        let t = input
-            .parse::<kw::T>()
-            .map_err(|e| syn::Error::new(e.span(), msg::expected_transpose()))?;
+        let t = expect::<kw::T>(input, msg::expected_transpose())?;
         e = Expr::Transpose {
             span,
             t: t.span,
