@@ -66,6 +66,22 @@ impl Diagnostics {
 pub mod msg {
     use std::fmt::Display;
 
+    /// What a scalar of the parameters is, in the messages about it.
+    pub mod what {
+        /// A point mass's or body's mass.
+        pub const MASS: &str = "a mass";
+        /// A body's principal or transverse moment.
+        pub const MOMENT: &str = "a moment of inertia";
+        /// A joint's friction coefficient.
+        pub const DAMPING: &str = "a damping coefficient";
+        /// A motor's `kt` or `km`.
+        pub const MOTOR_CONSTANT: &str = "a motor constant";
+        /// The gravity expression.
+        pub const GRAVITY: &str = "gravity";
+        /// The shape of a scalar.
+        pub const SCALAR: &str = "a scalar";
+    }
+
     /// The DSL's built-in names, for messages.
     pub const NAMES: &str = "C, D, S, I, e1, e2, e3";
 

@@ -33,7 +33,7 @@ impl Checker<'_> {
     ) -> Vec<Friction> {
         let mut out: Vec<Friction> = Vec::new();
         for f in friction {
-            let coefficient = self.scalar_of_params(&f.coefficient, "a damping coefficient", cx);
+            let coefficient = self.scalar_of_params(&f.coefficient, msg::what::DAMPING, cx);
             let Some(i) = self.link_named(&f.link, || msg::friction_unknown_link(&f.link), cx)
             else {
                 continue;
@@ -69,8 +69,8 @@ impl Checker<'_> {
                     s1
                 });
             let [kt, km, rm] = motor_constants(&mo, cx);
-            let kt = kt.and_then(|e| self.scalar_of_params(e, "a motor constant", cx));
-            let km = km.and_then(|e| self.scalar_of_params(e, "a motor constant", cx));
+            let kt = kt.and_then(|e| self.scalar_of_params(e, msg::what::MOTOR_CONSTANT, cx));
+            let km = km.and_then(|e| self.scalar_of_params(e, msg::what::MOTOR_CONSTANT, cx));
             let rm = rm.and_then(|e| self.resistance(e, cx));
             if let (Some(link), Some(kt), Some(km), Some(rm)) = (link, kt, km, rm) {
                 let d = Derived::Reciprocal(rm);

@@ -11,7 +11,7 @@ impl Checker<'_> {
     pub(super) fn masses(&self, masses: Vec<ast::Mass>, cx: &mut Diagnostics) -> Vec<Mass> {
         let mut out = Vec::new();
         for m in masses {
-            let mass = self.scalar_of_params(&m.mass, "a mass", cx);
+            let mass = self.scalar_of_params(&m.mass, msg::what::MASS, cx);
             let position = self.vector(&m.position, msg::position_shape, cx);
             if let (Some(mass), Some(position)) = (mass, position) {
                 out.push(Mass {
@@ -36,7 +36,7 @@ impl Checker<'_> {
     ) -> Vec<Rotation> {
         let mut out = Vec::new();
         for b in bodies {
-            let mass = self.scalar_of_params(&b.mass, "a mass", cx);
+            let mass = self.scalar_of_params(&b.mass, msg::what::MASS, cx);
             let position = self.vector(&b.position, msg::position_shape, cx);
             let kind = match &b.rotation {
                 ast::BodyRotation::Frame {
@@ -98,7 +98,7 @@ impl Checker<'_> {
             .collect();
         let mo: Vec<Option<TExpr>> = moments
             .iter()
-            .map(|j| self.scalar_of_params(j, "a moment of inertia", cx))
+            .map(|j| self.scalar_of_params(j, msg::what::MOMENT, cx))
             .collect();
         if axes.len() != 3 || moments.len() != 3 {
             return None;
@@ -127,7 +127,7 @@ impl Checker<'_> {
         cx: &mut Diagnostics,
     ) -> Option<RotationKind> {
         let ax = self.vector(axis, msg::axis_shape, cx);
-        let mo = self.scalar_of_params(moment, "a moment of inertia", cx);
+        let mo = self.scalar_of_params(moment, msg::what::MOMENT, cx);
         let (ax, mo) = (ax?, mo?);
         let extent = Extent {
             first: keyword,

@@ -78,7 +78,7 @@ pub fn check(model: ast::Model, cx: &mut Diagnostics) -> Option<Checked> {
     let rotations = checker.bodies(s.bodies, &mut masses, cx);
     let gravity = s
         .gravity
-        .and_then(|g| checker.scalar_of_params(&g, "gravity", cx));
+        .and_then(|g| checker.scalar_of_params(&g, msg::what::GRAVITY, cx));
     let friction = checker.friction(s.friction, cx);
     let (motors, derived) = checker.motors(s.motors, cx);
     let torques = checker.torques(s.torques, cx);

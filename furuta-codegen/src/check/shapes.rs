@@ -71,7 +71,7 @@ struct ShowShape(Option<usize>, Option<usize>, bool);
 impl fmt::Display for ShowShape {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.2 {
-            return write!(f, "a scalar");
+            return f.write_str(msg::what::SCALAR);
         }
         let d = |x: Option<usize>| x.map_or("?".to_string(), |v| v.to_string());
         match (self.0, self.1) {
@@ -311,7 +311,7 @@ impl Infer<'_> {
                     self.fail_at(arg.extent(), msg::hat_arg(sh))
                 }
             }
-            Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg("a scalar")),
+            Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg(msg::what::SCALAR)),
         }
     }
 
