@@ -2,10 +2,11 @@
 //! matrix (vectors are `n × 1`). `eᵢ` and `I` take their dimension from context, found by
 //! unification; an unresolved or out-of-range dimension is an error at the user's token.
 
-use super::{Name, Scope, TExpr};
-use crate::errors::{msg, Ctxt};
+use super::{FixedMatrix, Name, Scope, TExpr};
+use crate::errors::{msg, Diagnostics};
 use crate::parse::ast::{BinOp, Expr, Extent};
-use crate::symbolic::poly::parse_decimal;
+use crate::parse::number::parse_decimal;
+use crate::symbolic::poly::fits_f64;
 use proc_macro2::Span;
 use std::fmt;
 
@@ -70,7 +71,7 @@ struct ShowShape(Option<usize>, Option<usize>, bool);
 impl fmt::Display for ShowShape {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.2 {
-            return write!(f, "a scalar");
+            return f.write_str(msg::what::SCALAR);
         }
         let d = |x: Option<usize>| x.map_or("?".to_string(), |v| v.to_string());
         match (self.0, self.1) {
@@ -86,7 +87,7 @@ enum Pre {
     Num(num_rational::BigRational),
     Param(usize),
     Link(usize),
-    Fixed(&'static str),
+    Fixed(FixedMatrix),
     Basis {
         index: usize,
         dim: DimId,
@@ -120,7 +121,7 @@ pub fn check_expr(
     e: &Expr,
     scope: &Scope,
     expect: Option<(usize, usize)>,
-    cx: &mut Ctxt,
+    cx: &mut Diagnostics,
 ) -> Option<Typed> {
     let mut inf = Infer {
         dims: Dims::default(),
@@ -152,12 +153,6 @@ pub fn check_expr(
     })
 }
 
-/// True when `c` is zero or a finite, non-zero `f64` (so the generated code keeps its value).
-fn representable(c: &num_rational::BigRational) -> bool {
-    use num_traits::{ToPrimitive, Zero};
-    c.is_zero() || c.to_f64().is_some_and(|v| v.is_finite() && v != 0.0)
-}
-
 /// Describes a checked shape for messages.
 pub fn describe(shape: Option<(usize, usize)>) -> String {
     match shape {
@@ -168,7 +163,7 @@ pub fn describe(shape: Option<(usize, usize)>) -> String {
 
 struct Infer<'a> {
     dims: Dims,
-    cx: &'a mut Ctxt,
+    cx: &'a mut Diagnostics,
     scope: &'a Scope,
     failed: bool,
 }
@@ -206,89 +201,13 @@ impl Infer<'_> {
     fn walk(&mut self, e: &Expr) -> (Pre, Shape) {
         match e {
             Expr::Number { text, span } => match parse_decimal(text) {
-                Some(c) if representable(&c) => (Pre::Num(c), Shape::Scalar),
+                Some(c) if fits_f64(&c) => (Pre::Num(c), Shape::Scalar),
                 Some(_) => self.fail(*span, msg::number_out_of_range(text)),
                 None => self.fail(*span, msg::bad_number(text)),
             },
-            Expr::Name(id) => {
-                let s = id.to_string();
-                match self.scope.lookup(&s) {
-                    Some(Name::Param(i)) => (Pre::Param(i), Shape::Scalar),
-                    Some(Name::Link(i)) => match self.scope.links[i] {
-                        Some(d) => (Pre::Link(i), self.mat(d, 1)),
-                        None => self.fail_silently(),
-                    },
-                    Some(Name::Reserved) => self.fail_silently(),
-                    Some(Name::Definition(i)) => match &self.scope.definitions[i] {
-                        super::DefinitionState::Ready(t, shape) => {
-                            let sh = match shape {
-                                None => Shape::Scalar,
-                                Some((r, c)) => self.mat(*r, *c),
-                            };
-                            (Pre::Typed(t.clone()), sh)
-                        }
-                        super::DefinitionState::Failed => self.fail_silently(),
-                        super::DefinitionState::Pending => {
-                            self.fail(id.span(), msg::used_before_definition(&s))
-                        }
-                    },
-                    Some(Name::Mass) | Some(Name::Torque) | None => match s.as_str() {
-                        "C" => (Pre::Fixed("C"), self.mat(3, 2)),
-                        "D" => (Pre::Fixed("D"), self.mat(3, 2)),
-                        "S" => (Pre::Fixed("S"), self.mat(2, 2)),
-                        "I" => {
-                            let d = self.dims.var();
-                            (
-                                Pre::Identity {
-                                    dim: d,
-                                    span: id.span(),
-                                },
-                                Shape::Mat(d, d),
-                            )
-                        }
-                        _ if s.len() >= 2
-                            && s.starts_with('e')
-                            && s[1..].chars().all(|c| c.is_ascii_digit()) =>
-                        {
-                            let index: usize = s[1..].parse().unwrap_or(0);
-                            if index == 0 || index > 3 {
-                                return self.fail(id.span(), msg::bad_basis(&s));
-                            }
-                            let d = self.dims.var();
-                            let one = self.dims.known(1);
-                            (
-                                Pre::Basis {
-                                    index,
-                                    dim: d,
-                                    span: id.span(),
-                                    name: s.clone(),
-                                },
-                                Shape::Mat(d, one),
-                            )
-                        }
-                        _ => self.fail(id.span(), msg::unknown_name(&s)),
-                    },
-                }
-            }
+            Expr::Name(id) => self.name(id),
             Expr::Paren { arg, .. } => self.walk(arg),
-            Expr::Hat { name, arg, .. } => {
-                if name != "S" {
-                    return self.fail(name.span(), msg::hat_not_function(name));
-                }
-                let (p, s) = self.walk(arg);
-                match s {
-                    Shape::Mat(r, c) => {
-                        let (k3, k1) = (self.dims.known(3), self.dims.known(1));
-                        if self.dims.unify(r, k3) && self.dims.unify(c, k1) {
-                            (Pre::Hat(Box::new(p)), self.mat(3, 3))
-                        } else {
-                            let sh = self.show(s).to_string();
-                            self.fail_at(arg.extent(), msg::hat_arg(sh))
-                        }
-                    }
-                    Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg("a scalar")),
-                }
-            }
+            Expr::Hat { name, arg, .. } => self.hat(name, arg),
             Expr::Neg { arg, .. } => {
                 let (p, s) = self.walk(arg);
                 (Pre::Neg(Box::new(p)), s)
@@ -301,45 +220,139 @@ impl Infer<'_> {
                 };
                 (Pre::Transpose(Box::new(p)), s)
             }
-            Expr::Binary { op, lhs, rhs, .. } => {
-                let (pl, sl) = self.walk(lhs);
-                let (pr, sr) = self.walk(rhs);
-                if self.failed {
-                    return (Pre::Bad, Shape::Scalar);
+            Expr::Binary { op, lhs, rhs, .. } => self.binary(e, *op, lhs, rhs),
+        }
+    }
+
+    /// A name: a declared parameter, link or definition, or one of the DSL's.
+    fn name(&mut self, id: &syn::Ident) -> (Pre, Shape) {
+        let s = id.to_string();
+        match self.scope.lookup(&s) {
+            Some(Name::Param(i)) => (Pre::Param(i), Shape::Scalar),
+            Some(Name::Link(i)) => match self.scope.links[i] {
+                Some(d) => (Pre::Link(i), self.mat(d, 1)),
+                None => self.fail_silently(),
+            },
+            Some(Name::Reserved) => self.fail_silently(),
+            Some(Name::Definition(i)) => match &self.scope.definitions[i] {
+                super::DefinitionState::Ready(t, shape) => {
+                    let sh = match shape {
+                        None => Shape::Scalar,
+                        Some((r, c)) => self.mat(*r, *c),
+                    };
+                    (Pre::Typed(t.clone()), sh)
                 }
-                let node = Pre::Bin(*op, Box::new(pl), Box::new(pr));
-                match op {
-                    BinOp::Add | BinOp::Sub => match (sl, sr) {
-                        (Shape::Scalar, Shape::Scalar) => (node, Shape::Scalar),
-                        (Shape::Mat(a, b), Shape::Mat(c, d)) => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            if self.dims.unify(a, c) && self.dims.unify(b, d) {
-                                (node, sl)
-                            } else {
-                                self.fail_at(e.extent(), msg::add_shapes(x, y))
-                            }
+                super::DefinitionState::Failed => self.fail_silently(),
+                super::DefinitionState::Pending => {
+                    self.fail(id.span(), msg::used_before_definition(&s))
+                }
+            },
+            Some(Name::Mass) | Some(Name::Torque) | None => {
+                match (FixedMatrix::from_name(&s), s.as_str()) {
+                    (Some(f), _) => {
+                        let (r, c) = f.shape();
+                        (Pre::Fixed(f), self.mat(r, c))
+                    }
+                    (None, "I") => {
+                        let d = self.dims.var();
+                        (
+                            Pre::Identity {
+                                dim: d,
+                                span: id.span(),
+                            },
+                            Shape::Mat(d, d),
+                        )
+                    }
+                    _ if s.len() >= 2
+                        && s.starts_with('e')
+                        && s[1..].chars().all(|c| c.is_ascii_digit()) =>
+                    {
+                        let index: usize = s[1..].parse().unwrap_or(0);
+                        if index == 0 || index > 3 {
+                            return self.fail(id.span(), msg::bad_basis(&s));
                         }
-                        _ => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            self.fail_at(e.extent(), msg::add_shapes(x, y))
-                        }
-                    },
-                    BinOp::Mul => match (sl, sr) {
-                        (Shape::Scalar, s) | (s, Shape::Scalar) => (node, s),
-                        (Shape::Mat(a, b), Shape::Mat(c, d)) => {
-                            let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
-                            if !self.dims.unify(b, c) {
-                                return self.fail_at(e.extent(), msg::mul_shapes(x, y));
-                            }
-                            if self.dims.get(a) == Some(1) && self.dims.get(d) == Some(1) {
-                                (node, Shape::Scalar)
-                            } else {
-                                (node, Shape::Mat(a, d))
-                            }
-                        }
-                    },
+                        let d = self.dims.var();
+                        let one = self.dims.known(1);
+                        (
+                            Pre::Basis {
+                                index,
+                                dim: d,
+                                span: id.span(),
+                                name: s.clone(),
+                            },
+                            Shape::Mat(d, one),
+                        )
+                    }
+                    _ => self.fail(id.span(), msg::unknown_name(&s)),
                 }
             }
+        }
+    }
+
+    /// `S(v)`, the hat map of a vector of R³ (no other name is a function).
+    fn hat(&mut self, name: &syn::Ident, arg: &Expr) -> (Pre, Shape) {
+        if name != FixedMatrix::S.name() {
+            return self.fail(name.span(), msg::hat_not_function(name));
+        }
+        let failed_before = std::mem::take(&mut self.failed);
+        let (p, s) = self.walk(arg);
+        if std::mem::replace(&mut self.failed, true) {
+            // The argument's own error is the one to read.
+            return (Pre::Bad, Shape::Scalar);
+        }
+        self.failed = failed_before;
+        match s {
+            Shape::Mat(r, c) => {
+                let (k3, k1) = (self.dims.known(3), self.dims.known(1));
+                if self.dims.unify(r, k3) && self.dims.unify(c, k1) {
+                    (Pre::Hat(Box::new(p)), self.mat(3, 3))
+                } else {
+                    let sh = self.show(s).to_string();
+                    self.fail_at(arg.extent(), msg::hat_arg(sh))
+                }
+            }
+            Shape::Scalar => self.fail_at(arg.extent(), msg::hat_arg(msg::what::SCALAR)),
+        }
+    }
+
+    /// `lhs op rhs`: shapes unified for sums, inner dimensions for products.
+    fn binary(&mut self, e: &Expr, op: BinOp, lhs: &Expr, rhs: &Expr) -> (Pre, Shape) {
+        let (pl, sl) = self.walk(lhs);
+        let (pr, sr) = self.walk(rhs);
+        if self.failed {
+            return (Pre::Bad, Shape::Scalar);
+        }
+        let node = Pre::Bin(op, Box::new(pl), Box::new(pr));
+        match op {
+            BinOp::Add | BinOp::Sub => match (sl, sr) {
+                (Shape::Scalar, Shape::Scalar) => (node, Shape::Scalar),
+                (Shape::Mat(a, b), Shape::Mat(c, d)) => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    if self.dims.unify(a, c) && self.dims.unify(b, d) {
+                        (node, sl)
+                    } else {
+                        self.fail_at(e.extent(), msg::add_shapes(x, y))
+                    }
+                }
+                _ => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    self.fail_at(e.extent(), msg::add_shapes(x, y))
+                }
+            },
+            BinOp::Mul => match (sl, sr) {
+                (Shape::Scalar, s) | (s, Shape::Scalar) => (node, s),
+                (Shape::Mat(a, b), Shape::Mat(c, d)) => {
+                    let (x, y) = (self.show(sl).to_string(), self.show(sr).to_string());
+                    if !self.dims.unify(b, c) {
+                        return self.fail_at(e.extent(), msg::mul_shapes(x, y));
+                    }
+                    if self.dims.get(a) == Some(1) && self.dims.get(d) == Some(1) {
+                        (node, Shape::Scalar)
+                    } else {
+                        (node, Shape::Mat(a, d))
+                    }
+                }
+            },
         }
     }
 

@@ -2,7 +2,9 @@
 //! checker's business.
 
 pub mod ast;
+pub mod number;
 
+use crate::errors::msg;
 use ast::*;
 use proc_macro2::{Span, TokenStream, TokenTree};
 use syn::parse::{Parse, ParseStream};
@@ -33,12 +35,14 @@ pub fn parse_model(input: TokenStream) -> syn::Result<Model> {
     syn::parse2::<Model>(input)
 }
 
-/// The visibility and name of a model whose body may not parse (for the fallback type emitted
-/// with its errors); `None` when even the header `<path>; <attrs> <vis> model Name` does not.
-pub fn parse_header(input: TokenStream) -> Option<(Visibility, Ident)> {
-    let header = |input: ParseStream| -> syn::Result<(Visibility, Ident)> {
+/// The runtime path, visibility and name of a model whose body may not parse (for the fallback
+/// type emitted with its errors); `None` when even the header `<path>; <attrs> <vis> model Name`
+/// does not.
+pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Ident)> {
+    let header = |input: ParseStream| -> syn::Result<(TokenStream, Visibility, Ident)> {
+        let mut krate = TokenStream::new();
         while !input.peek(Token![;]) {
-            input.parse::<TokenTree>()?;
+            krate.extend([input.parse::<TokenTree>()?]);
         }
         input.parse::<Token![;]>()?;
         input.call(Attribute::parse_outer)?;
@@ -52,7 +56,7 @@ pub fn parse_header(input: TokenStream) -> Option<(Visibility, Ident)> {
             }
             Ok(((), rest))
         })?;
-        Ok((vis, name))
+        Ok((krate, vis, name))
     };
     syn::parse::Parser::parse2(header, input).ok()
 }
@@ -63,7 +67,7 @@ impl Parse for Model {
         let mut krate = TokenStream::new();
         loop {
             if input.is_empty() {
-                return Err(input.error("expected the runtime path followed by `;`"));
+                return Err(input.error(msg::expected_runtime_path()));
             }
             if input.peek(Token![;]) {
                 input.parse::<Token![;]>()?;
@@ -74,9 +78,7 @@ impl Parse for Model {
         }
         let attrs = input.call(Attribute::parse_outer)?;
         let vis: Visibility = input.parse()?;
-        input
-            .parse::<kw::model>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `model Name { … }`"))?;
+        expect::<kw::model>(input, msg::expected_model())?;
         let name: Ident = input.parse()?;
         let body;
         braced!(body in input);
@@ -86,7 +88,7 @@ impl Parse for Model {
             sections.push((span, body.parse()?));
         }
         if !input.is_empty() {
-            return Err(input.error("unexpected tokens after the model; one model per `pendulum!`"));
+            return Err(input.error(msg::tokens_after_model()));
         }
         Ok(Model {
             krate,
@@ -96,6 +98,25 @@ impl Parse for Model {
             sections,
         })
     }
+}
+
+/// Parses a `T` (a keyword or token), or fails with `message` at the token found instead.
+fn expect<T: Parse>(input: ParseStream, message: &str) -> syn::Result<T> {
+    input
+        .parse::<T>()
+        .map_err(|e| syn::Error::new(e.span(), message))
+}
+
+/// The doc comments before an item; any other attribute is refused at its span (it would be
+/// dropped, or pasted where it could remove code the generated methods read).
+fn doc_comments(input: ParseStream) -> syn::Result<Vec<Attribute>> {
+    let attrs = input.call(Attribute::parse_outer)?;
+    for a in &attrs {
+        if !a.path().is_ident("doc") {
+            return Err(syn::Error::new_spanned(a, msg::attribute_not_doc()));
+        }
+    }
+    Ok(attrs)
 }
 
 fn braced_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
@@ -108,62 +129,51 @@ fn braced_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
 impl Parse for Section {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let look = input.lookahead1();
-        if look.peek(kw::parameters) {
-            input.parse::<kw::parameters>()?;
-            Ok(Section::Parameters(braced_list(input)?))
-        } else if look.peek(kw::links) {
-            input.parse::<kw::links>()?;
-            Ok(Section::Links(braced_list(input)?))
-        } else if look.peek(kw::masses) {
-            input.parse::<kw::masses>()?;
-            Ok(Section::Masses(braced_list(input)?))
-        } else if look.peek(kw::torques) {
-            input.parse::<kw::torques>()?;
-            Ok(Section::Torques(braced_list(input)?))
-        } else if look.peek(kw::bodies) {
-            input.parse::<kw::bodies>()?;
-            Ok(Section::Bodies(braced_list(input)?))
-        } else if look.peek(kw::friction) {
-            input.parse::<kw::friction>()?;
-            Ok(Section::Friction(braced_list(input)?))
-        } else if look.peek(kw::motors) {
-            input.parse::<kw::motors>()?;
-            Ok(Section::Motors(braced_list(input)?))
-        } else if look.peek(kw::definitions) {
-            input.parse::<kw::definitions>()?;
-            Ok(Section::Definitions(braced_list(input)?))
-        } else if look.peek(kw::gravity) {
+        // `keyword { item, … }` sections, peeked in this order (the order the error lists).
+        macro_rules! lists {
+            ($($kw:ident => $variant:ident),*) => {
+                $(
+                    if look.peek(kw::$kw) {
+                        input.parse::<kw::$kw>()?;
+                        return Ok(Section::$variant(braced_list(input)?));
+                    }
+                )*
+            };
+        }
+        lists!(
+            parameters => Parameters,
+            links => Links,
+            masses => Masses,
+            torques => Torques,
+            bodies => Bodies,
+            friction => Friction,
+            motors => Motors,
+            definitions => Definitions
+        );
+        if look.peek(kw::gravity) {
             input.parse::<kw::gravity>()?;
             let e = parse_expr(input)?;
             input.parse::<Token![;]>()?;
-            Ok(Section::Gravity(e))
-        } else {
-            Err(look.error())
+            return Ok(Section::Gravity(e));
         }
+        Err(look.error())
     }
 }
 
 impl Parse for Parameter {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        let attrs = input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let kind: Ident = input.parse()?;
         input.parse::<Token![=]>()?;
         let neg = input.parse::<Option<Token![-]>>()?;
-        let lit: syn::Lit = input.parse()?;
-        let (value, span) = match &lit {
-            syn::Lit::Float(f) => (f.base10_parse::<f64>()?, f.span()),
-            syn::Lit::Int(i) => (i.base10_parse::<f64>()?, i.span()),
-            other => {
-                return Err(syn::Error::new(
-                    other.span(),
-                    "a parameter's default must be a number",
-                ))
-            }
-        };
+        let (text, span) = number(input, msg::default_not_number())?;
+        // The digits of a Rust literal (suffix refused) always read as an `f64` (∞ when too
+        // large, reported by the checker).
+        let value: f64 = text.parse().unwrap_or(f64::NAN);
         Ok(Parameter {
-            attrs,
+            docs,
             name,
             kind,
             default: if neg.is_some() { -value } else { value },
@@ -174,25 +184,28 @@ impl Parse for Parameter {
 
 impl Parse for Link {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let manifold: Ident = input.parse()?;
-        Ok(Link { name, manifold })
+        Ok(Link {
+            docs,
+            name,
+            manifold,
+        })
     }
 }
 
 impl Parse for Mass {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
-        input
-            .parse::<kw::at>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `at` and the mass's position"))?;
+        expect::<kw::at>(input, msg::expected_mass_position())?;
         let position = parse_expr(input)?;
         Ok(Mass {
+            docs,
             name,
             mass,
             position,
@@ -202,20 +215,18 @@ impl Parse for Mass {
 
 impl Parse for Torque {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input
-            .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `on` and a link name"))?;
+        expect::<kw::on>(input, msg::expected_link_after_on())?;
         let link: Ident = input.parse()?;
-        Ok(Torque { name, link })
+        Ok(Torque { docs, name, link })
     }
 }
 
-/// `[e, e, …]`: the expressions and the bracket's span.
-fn bracketed_exprs(input: ParseStream, what: &str) -> syn::Result<(Vec<Expr>, Span)> {
+/// `[e, e, …]`: the expressions and the bracket's span; `missing` is the message without `[`.
+fn bracketed_exprs(input: ParseStream, missing: &str) -> syn::Result<(Vec<Expr>, Span)> {
     if !input.peek(syn::token::Bracket) {
-        return Err(input.error(format!("expected `[` and the {what}")));
+        return Err(input.error(missing));
     }
     let content;
     let bracket = syn::bracketed!(content in input);
@@ -225,22 +236,17 @@ fn bracketed_exprs(input: ParseStream, what: &str) -> syn::Result<(Vec<Expr>, Sp
 
 impl Parse for Body {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
         input.parse::<Token![:]>()?;
         let mass = parse_expr(input)?;
-        input.parse::<kw::at>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `at` and the body's centre of mass")
-        })?;
+        expect::<kw::at>(input, msg::expected_body_position())?;
         let position = parse_expr(input)?;
         let rotation = if input.peek(kw::axes) {
             let keyword = input.parse::<kw::axes>()?.span;
-            let (axes, axes_span) = bracketed_exprs(input, "three axes of the body")?;
-            input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(e.span(), "expected `inertia [Ja, Jb, Jc]` after the axes")
-            })?;
-            let (moments, moments_span) =
-                bracketed_exprs(input, "three principal moments of inertia")?;
+            let (axes, axes_span) = bracketed_exprs(input, msg::expected_axes())?;
+            expect::<kw::inertia>(input, msg::expected_frame_inertia())?;
+            let (moments, moments_span) = bracketed_exprs(input, msg::expected_moments())?;
             BodyRotation::Frame {
                 keyword,
                 axes,
@@ -251,12 +257,7 @@ impl Parse for Body {
         } else if input.peek(kw::axis) {
             let keyword = input.parse::<kw::axis>()?.span;
             let axis = parse_expr(input)?;
-            input.parse::<kw::inertia>().map_err(|e| {
-                syn::Error::new(
-                    e.span(),
-                    "expected `inertia J` (the transverse moment) after the axis",
-                )
-            })?;
+            expect::<kw::inertia>(input, msg::expected_axis_inertia())?;
             let moment = parse_expr(input)?;
             BodyRotation::Axis {
                 keyword,
@@ -264,11 +265,10 @@ impl Parse for Body {
                 moment,
             }
         } else {
-            return Err(input.error(
-                "expected `axes [a, b, c] inertia [Ja, Jb, Jc]` or `axis u inertia J` after the centre of mass (a body without rotational inertia is a point mass: declare it in `masses`)",
-            ));
+            return Err(input.error(msg::expected_rotation()));
         };
         Ok(Body {
+            docs,
             name,
             mass,
             position,
@@ -279,40 +279,36 @@ impl Parse for Body {
 
 impl Parse for Definition {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input.parse::<Token![=]>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `=` and the definition's expression")
-        })?;
+        expect::<Token![=]>(input, msg::expected_definition())?;
         let value = parse_expr(input)?;
-        Ok(Definition { name, value })
+        Ok(Definition { docs, name, value })
     }
 }
 
 impl Parse for Friction {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let coefficient = parse_expr(input)?;
-        input.parse::<kw::on>().map_err(|e| {
-            syn::Error::new(e.span(), "expected `on` and the link whose joint is damped")
-        })?;
+        expect::<kw::on>(input, msg::expected_damped_link())?;
         let link: Ident = input.parse()?;
-        Ok(Friction { coefficient, link })
+        Ok(Friction {
+            docs,
+            coefficient,
+            link,
+        })
     }
 }
 
 impl Parse for Motor {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        input.call(Attribute::parse_outer)?;
+        let docs = doc_comments(input)?;
         let name: Ident = input.parse()?;
-        input
-            .parse::<kw::on>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `on` and a link name"))?;
+        expect::<kw::on>(input, msg::expected_link_after_on())?;
         let link: Ident = input.parse()?;
         if !input.peek(syn::token::Paren) {
-            return Err(input.error(
-                "expected the motor's constants `(kt = …, km = …, Rm = …)` after the link",
-            ));
+            return Err(input.error(msg::expected_motor_constants()));
         }
         let content;
         let paren = parenthesized!(content in input);
@@ -323,12 +319,29 @@ impl Parse for Motor {
         };
         let items = Punctuated::<(Ident, Expr), Token![,]>::parse_terminated_with(&content, pair)?;
         Ok(Motor {
+            docs,
             name,
             link,
             constants: items.into_iter().collect(),
             paren: paren.span.join(),
         })
     }
+}
+
+/// A number literal: its decimal digits as written (underscores dropped) and its span. The
+/// same rule holds wherever a number is written: a suffix (`1.0f32`, `2u8`) is refused, and
+/// any other literal is refused with `not_number`.
+fn number(input: ParseStream, not_number: &str) -> syn::Result<(String, Span)> {
+    let lit: syn::Lit = input.parse()?;
+    let (digits, suffix) = match &lit {
+        syn::Lit::Float(f) => (f.base10_digits(), f.suffix()),
+        syn::Lit::Int(i) => (i.base10_digits(), i.suffix()),
+        other => return Err(syn::Error::new(other.span(), not_number)),
+    };
+    if !suffix.is_empty() {
+        return Err(syn::Error::new(lit.span(), msg::number_suffix(suffix)));
+    }
+    Ok((digits.to_string(), lit.span()))
 }
 
 // ----- expressions -----------------------------------------------------------------------------
@@ -381,9 +394,7 @@ fn parse_term(input: ParseStream) -> syn::Result<Expr> {
         };
     }
     if input.peek(Token![/]) {
-        return Err(input.error(
-            "division is not part of the position language; write the factor as a product (e.g. `0.5 * L2`)",
-        ));
+        return Err(input.error(msg::division()));
     }
     Ok(lhs)
 }
@@ -402,9 +413,7 @@ fn parse_unary(input: ParseStream) -> syn::Result<Expr> {
     while input.peek(Token![^]) {
         let span = input.span();
         input.parse::<Token![^]>()?;
-        let t = input
-            .parse::<kw::T>()
-            .map_err(|e| syn::Error::new(e.span(), "expected `T` after `^` (transpose)"))?;
+        let t = expect::<kw::T>(input, msg::expected_transpose())?;
         e = Expr::Transpose {
             span,
             t: t.span,
@@ -420,7 +429,7 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         let paren = parenthesized!(content in input);
         let e = parse_expr(&content)?;
         if !content.is_empty() {
-            return Err(content.error("expected `)`"));
+            return Err(content.error(msg::expected_close_paren()));
         }
         return Ok(Expr::Paren {
             span: paren.span.join(),
@@ -428,28 +437,8 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         });
     }
     if input.peek(syn::Lit) {
-        let lit: syn::Lit = input.parse()?;
-        return match lit {
-            syn::Lit::Float(f) => {
-                if !f.suffix().is_empty() {
-                    return Err(syn::Error::new(f.span(), "number suffixes are not allowed"));
-                }
-                Ok(Expr::Number {
-                    text: f.base10_digits().to_string(),
-                    span: f.span(),
-                })
-            }
-            syn::Lit::Int(i) => {
-                if !i.suffix().is_empty() {
-                    return Err(syn::Error::new(i.span(), "number suffixes are not allowed"));
-                }
-                Ok(Expr::Number {
-                    text: i.base10_digits().to_string(),
-                    span: i.span(),
-                })
-            }
-            other => Err(syn::Error::new(other.span(), "expected a number")),
-        };
+        let (text, span) = number(input, msg::expected_number())?;
+        return Ok(Expr::Number { text, span });
     }
     if input.peek(Ident) {
         let name: Ident = input.parse()?;
@@ -458,7 +447,7 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
             let paren = parenthesized!(content in input);
             let arg = parse_expr(&content)?;
             if !content.is_empty() {
-                return Err(content.error("expected `)`"));
+                return Err(content.error(msg::expected_close_paren()));
             }
             return Ok(Expr::Hat {
                 name,
@@ -468,5 +457,5 @@ fn parse_primary(input: ParseStream) -> syn::Result<Expr> {
         }
         return Ok(Expr::Name(name));
     }
-    Err(input.error("expected a number, a name or `(`"))
+    Err(input.error(msg::expected_primary()))
 }
