@@ -90,7 +90,7 @@ pub fn emit(
         })
         .collect();
 
-    let ctx = rust::Ctx {
+    let ctx = rust::EmitCtx {
         krate: m.krate.clone(),
         offsets,
         nq,

@@ -1,0 +1,366 @@
+//! Expression bodies: one [`Graph`] per function, its shared nodes bound as `let`s, and the
+//! operation counts of what is emitted.
+
+use super::EmitCtx;
+use crate::emit::names::Names;
+use crate::symbolic::graph::{Graph, Id, Node};
+use crate::symbolic::poly::{Coeff, Poly, Sym};
+use num_traits::{One, Signed, ToPrimitive};
+use proc_macro2::{Ident, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// Counts of arithmetic operations in a generated function.
+#[derive(Clone, Copy, Default, Debug, PartialEq, Eq)]
+pub struct Ops {
+    /// Additions and subtractions.
+    pub add: u32,
+    /// Multiplications.
+    pub mul: u32,
+    /// Divisions.
+    pub div: u32,
+    /// Square roots.
+    pub sqrt: u32,
+}
+
+impl Ops {
+    /// The sum of two counts.
+    #[must_use]
+    pub fn plus(self, o: Ops) -> Ops {
+        Ops {
+            add: self.add + o.add,
+            mul: self.mul + o.mul,
+            div: self.div + o.div,
+            sqrt: self.sqrt + o.sqrt,
+        }
+    }
+}
+
+/// Emits the lets and the expressions of one function's outputs.
+pub struct Body<'n> {
+    g: Graph,
+    names: &'n Names,
+    uses: HashMap<Id, usize>,
+    bound: HashMap<Id, Ident>,
+    lets: Vec<TokenStream>,
+    next: usize,
+    syms: BTreeSet<Sym>,
+    consts: BTreeMap<Coeff, Ident>,
+    ops: Ops,
+}
+
+/// `base * base * …` (`e` factors).
+fn power(base: &TokenStream, e: u32) -> TokenStream {
+    let mut acc = base.clone();
+    for _ in 1..e {
+        acc = quote!(#acc * #base);
+    }
+    acc
+}
+
+/// The local name of a constant: `_k2` for 2, `_k1_2` for ½, `_km3` for −3. Every local the
+/// emitter introduces starts with `_`, a prefix the checker refuses for the model's own names.
+fn const_name(c: &Coeff) -> Ident {
+    let sign = if c.is_negative() { "m" } else { "" };
+    let a = c.abs();
+    if a.is_integer() {
+        format_ident!("_k{}{}", sign, a.numer().to_string())
+    } else {
+        format_ident!(
+            "_k{}{}_{}",
+            sign,
+            a.numer().to_string(),
+            a.denom().to_string()
+        )
+    }
+}
+
+impl<'n> Body<'n> {
+    /// An empty body.
+    pub fn new(names: &'n Names) -> Self {
+        Body {
+            g: Graph::new(),
+            names,
+            uses: HashMap::new(),
+            bound: HashMap::new(),
+            lets: Vec::new(),
+            next: 0,
+            syms: BTreeSet::new(),
+            consts: BTreeMap::new(),
+            ops: Ops::default(),
+        }
+    }
+
+    /// Operation counts of what has been emitted so far.
+    pub fn ops(&self) -> Ops {
+        self.ops
+    }
+
+    /// Registers a symbol as read by the function, so the prologue binds it.
+    pub fn use_sym(&mut self, s: Sym) {
+        self.syms.insert(s);
+    }
+
+    /// A constant, bound once at the top of the function.
+    pub fn konst(&mut self, c: &Coeff) -> TokenStream {
+        let n = self
+            .consts
+            .entry(c.clone())
+            .or_insert_with(|| const_name(c))
+            .clone();
+        quote!(#n)
+    }
+
+    /// Adds polynomials to the function's graph; returns their roots.
+    pub fn roots(&mut self, ps: &[&Poly]) -> Vec<Id> {
+        let ids: Vec<Id> = ps.iter().map(|p| self.g.from_poly(p)).collect();
+        let mut seen = BTreeSet::new();
+        for &id in &ids {
+            self.count(id, &mut seen);
+            *self.uses.entry(id).or_default() += 1;
+        }
+        ids
+    }
+
+    fn count(&mut self, id: Id, seen: &mut BTreeSet<Id>) {
+        if !seen.insert(id) {
+            return;
+        }
+        let ch: Vec<Id> = match self.g.node(id) {
+            Node::Add(c) | Node::Mul(c) => c.clone(),
+            Node::Pow(b, _) => vec![*b],
+            _ => vec![],
+        };
+        for c in ch {
+            *self.uses.entry(c).or_default() += 1;
+            self.count(c, seen);
+        }
+    }
+
+    fn fresh(&mut self) -> Ident {
+        let id = format_ident!("_t{}", self.next);
+        self.next += 1;
+        id
+    }
+
+    /// Binds an expression to a new `let`, returning its name.
+    pub fn bind(&mut self, e: TokenStream) -> Ident {
+        let n = self.fresh();
+        self.lets.push(quote!(let #n = #e;));
+        n
+    }
+
+    /// Binds under a given name.
+    pub fn bind_named(&mut self, n: &Ident, e: TokenStream) {
+        self.lets.push(quote!(let #n = #e;));
+    }
+
+    /// The expression of a root (lets for shared nodes are pushed as a side effect).
+    pub fn expr(&mut self, id: Id) -> TokenStream {
+        if let Some(n) = self.bound.get(&id) {
+            return quote!(#n);
+        }
+        let node = self.g.node(id).clone();
+        let e = match node {
+            Node::Num(c) => return self.konst(&c),
+            Node::Sym(s) => {
+                if self.syms.insert(s) && matches!(s, Sym::Derived(_)) {
+                    self.ops.div += 1;
+                }
+                let n = self.names.rust(s);
+                return quote!(#n);
+            }
+            Node::Pow(b, e) => {
+                // The base is a symbol or a bound local, so the power repeats a name only.
+                let base = match (self.bound.get(&b).cloned(), self.g.node(b).clone()) {
+                    (Some(n), _) => quote!(#n),
+                    (None, Node::Sym(s)) => {
+                        self.syms.insert(s);
+                        let n = self.names.rust(s);
+                        quote!(#n)
+                    }
+                    (None, _) => {
+                        let inner = self.expr(b);
+                        let n = self.bind(inner);
+                        self.bound.insert(b, n.clone());
+                        quote!(#n)
+                    }
+                };
+                self.ops.mul += e - 1;
+                power(&base, e)
+            }
+            Node::Mul(ch) => self.product(&ch),
+            Node::Add(ch) => self.sum(&ch),
+        };
+        if self.uses.get(&id).copied().unwrap_or(0) > 1 {
+            let n = self.bind(e);
+            self.bound.insert(id, n.clone());
+            quote!(#n)
+        } else {
+            e
+        }
+    }
+
+    /// Splits a product into (sign, |coefficient|, other factors).
+    fn split_product(&self, ch: &[Id]) -> (bool, Option<Coeff>, Vec<Id>) {
+        let mut neg = false;
+        let mut k = None;
+        let mut rest = Vec::new();
+        for &c in ch {
+            match self.g.node(c) {
+                Node::Num(v) => {
+                    neg = v.is_negative();
+                    let a = v.abs();
+                    if !a.is_one() {
+                        k = Some(a);
+                    }
+                }
+                _ => rest.push(c),
+            }
+        }
+        (neg, k, rest)
+    }
+
+    fn product_abs(&mut self, k: Option<Coeff>, rest: &[Id]) -> TokenStream {
+        let mut parts: Vec<TokenStream> = Vec::new();
+        if let Some(k) = k {
+            parts.push(self.konst(&k));
+        }
+        for &f in rest {
+            let e = self.expr(f);
+            let e = if matches!(self.g.node(f), Node::Add(_)) && !self.bound.contains_key(&f) {
+                quote!((#e))
+            } else {
+                e
+            };
+            parts.push(e);
+        }
+        if parts.is_empty() {
+            return self.konst(&Coeff::one());
+        }
+        self.ops.mul += parts.len() as u32 - 1;
+        let mut it = parts.into_iter();
+        let first = it.next().unwrap_or_default();
+        it.fold(first, |acc, p| quote!(#acc * #p))
+    }
+
+    fn product(&mut self, ch: &[Id]) -> TokenStream {
+        let (neg, k, rest) = self.split_product(ch);
+        let body = self.product_abs(k, &rest);
+        if neg {
+            quote!(-(#body))
+        } else {
+            body
+        }
+    }
+
+    fn sum(&mut self, ch: &[Id]) -> TokenStream {
+        let mut pos = Vec::new();
+        let mut neg = Vec::new();
+        for &c in ch {
+            let (is_neg, t) = match self.g.node(c).clone() {
+                Node::Mul(m) if !self.bound.contains_key(&c) => {
+                    let (n, k, rest) = self.split_product(&m);
+                    if n && self.uses.get(&c).copied().unwrap_or(0) <= 1 {
+                        (true, self.product_abs(k, &rest))
+                    } else {
+                        (false, self.expr(c))
+                    }
+                }
+                Node::Num(v) if v.is_negative() => (true, self.konst(&v.abs())),
+                _ => (false, self.expr(c)),
+            };
+            if is_neg {
+                neg.push(t);
+            } else {
+                pos.push(t);
+            }
+        }
+        self.ops.add += (pos.len() + neg.len()).saturating_sub(1) as u32;
+        let mut acc = match pos.first() {
+            Some(f) => f.clone(),
+            None => {
+                let first = neg.remove(0);
+                quote!(-(#first))
+            }
+        };
+        for p in pos.into_iter().skip(1) {
+            acc = quote!(#acc + #p);
+        }
+        for n in neg {
+            acc = quote!(#acc - #n);
+        }
+        acc
+    }
+
+    /// The prologue binding every symbol used, then the lets.
+    pub fn finish(mut self, ctx: &EmitCtx) -> TokenStream {
+        // A derived parameter is computed from parameters, bound before it (`Param < Derived`).
+        let derived: Vec<Sym> = self
+            .syms
+            .iter()
+            .filter(|s| matches!(s, Sym::Derived(_)))
+            .copied()
+            .collect();
+        for s in derived {
+            if let Sym::Derived(i) = s {
+                match self.names.derived[i as usize] {
+                    crate::check::Derived::Reciprocal(p) => {
+                        self.syms.insert(Sym::Param(p as u16));
+                    }
+                }
+            }
+        }
+        let krate = &ctx.krate;
+        let mut pro = Vec::new();
+        for s in &self.syms {
+            let n = self.names.rust(*s);
+            let src = match *s {
+                Sym::Param(i) => {
+                    let f = format_ident!("{}", self.names.params[i as usize]);
+                    quote!(self.#f)
+                }
+                Sym::Derived(i) => match self.names.derived[i as usize] {
+                    crate::check::Derived::Reciprocal(p) => {
+                        let p = self.names.rust(Sym::Param(p as u16));
+                        quote!(#krate::__private::c::<Scalar>(1.0f64) / #p)
+                    }
+                },
+                Sym::Input(i) => {
+                    let i = i as usize;
+                    quote!(input[#i])
+                }
+                Sym::Q(l, k) => {
+                    let i = ctx.offsets[l as usize] + k as usize;
+                    quote!(q[#i])
+                }
+                Sym::Qd(l, k) => {
+                    let i = ctx.offsets[l as usize] + k as usize;
+                    quote!(qd[#i])
+                }
+                Sym::Qdd(l, k) => {
+                    let i = ctx.offsets[l as usize] + k as usize;
+                    quote!(qdd[#i])
+                }
+            };
+            pro.push(quote!(let #n = #src;));
+        }
+        let lets = self.lets;
+        let consts = self.consts.iter().map(|(v, n)| match v.to_f64() {
+            Some(f) if f.is_finite() => {
+                let l = proc_macro2::Literal::f64_suffixed(f);
+                quote!(let #n: Scalar = #krate::__private::c(#l);)
+            }
+            // Coefficients are checked to fit `f64` before emission; should a derived constant
+            // still not fit, the generated code says so instead of the emitter panicking.
+            _ => quote!(let #n: Scalar = ::core::compile_error!(
+                "a constant of the derived equations is outside the range of `f64`; rescale the model's numbers"
+            );),
+        });
+        quote! {
+            #(#consts)*
+            #(#pro)*
+            #(#lets)*
+        }
+    }
+}

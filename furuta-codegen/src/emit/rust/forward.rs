@@ -1,0 +1,42 @@
+//! The forward dynamics `q̈ = f(q, q̇, u)`.
+
+use super::body::{Body, Ops};
+use super::reduced::{accelerations, bind_system, link_idents};
+use super::solve::Ldl;
+use super::{from_entries, vec_ty, EmitCtx, Method};
+use crate::emit::names::Names;
+use crate::mechanics::Mechanics;
+use quote::quote;
+
+/// `forward_dynamics`: the reduced system, its LDLᵀ solve, and the accelerations.
+pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    let vq = vec_ty(ctx, ctx.nq);
+    let vu = vec_ty(ctx, names.inputs.len());
+    let mut b = Body::new(names);
+    let (sys, _) = bind_system(&mut b, mech, &[]);
+    let mut ops = Ops::default();
+    let ldl = Ldl::factorise(&mut b, &sys.a, &mut ops);
+    let w = ldl.solve(&mut b, &sys.c, ("y", "w"), &mut ops);
+    let ids = link_idents(&mut b, names, mech);
+    let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w, &mut ops);
+    let ops = ops.plus(b.ops());
+    let body = b.finish(ctx);
+    let ret = from_entries(ctx, ctx.nq, 1, outs);
+    Method {
+        name: "forward_dynamics".into(),
+        tokens: quote! {
+            /// Forward dynamics `q̈ = f(q, q̇, u)`, valid at every point of the manifold.
+            ///
+            /// Each link's acceleration is `q̈_i = B_i w_i − |q̇_i|² q_i` (`B_i w = w S q_i` on S¹,
+            /// `w × q_i` on S²); the tangential unknowns `w` solve the symmetric positive
+            /// definite system `A(q) w = c(q, q̇, u)` by an unrolled LDLᵀ factorisation.
+            #[inline]
+            #[must_use]
+            pub fn forward_dynamics(&self, q: &#vq, qd: &#vq, input: &#vu) -> #vq {
+                #body
+                #ret
+            }
+        },
+        ops,
+    }
+}

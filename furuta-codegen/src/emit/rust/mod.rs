@@ -1,0 +1,64 @@
+//! Straight-line Rust from the shared expression graph.
+//!
+//! Every output polynomial is built, factored, into one graph per function ([`body`]); a node
+//! used more than once becomes a `let`, everything else is inlined. The forward dynamics
+//! ([`forward`]) and its Jacobians ([`jacobians`]) end with an unrolled LDLᵀ solve ([`solve`])
+//! of the reduced system ([`reduced`]), in a fill-reducing order, whose structural zeros are
+//! skipped; [`methods`] assembles every method of the generated `impl`.
+
+pub mod body;
+mod forward;
+mod jacobians;
+pub mod methods;
+mod reduced;
+mod solve;
+
+pub use body::{Body, Ops};
+pub use methods::methods;
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+/// What every emitted function needs to know about the model.
+pub struct EmitCtx {
+    /// Path of the runtime crate.
+    pub krate: TokenStream,
+    /// Offset of each link in the ambient vector.
+    pub offsets: Vec<usize>,
+    /// Ambient dimension.
+    pub nq: usize,
+}
+
+/// An emitted method with its operation count.
+pub struct Method {
+    /// The method's name.
+    pub name: String,
+    /// Its tokens.
+    pub tokens: TokenStream,
+    /// Its operation count.
+    pub ops: Ops,
+}
+
+/// The path of the runtime's re-exported nalgebra.
+fn na(ctx: &EmitCtx) -> TokenStream {
+    let k = &ctx.krate;
+    quote!(#k::__private::nalgebra)
+}
+
+/// `SVector<Scalar, n>`.
+fn vec_ty(ctx: &EmitCtx, n: usize) -> TokenStream {
+    let na = na(ctx);
+    quote!(#na::SVector<Scalar, #n>)
+}
+
+/// `SMatrix<Scalar, r, c>`.
+fn mat_ty(ctx: &EmitCtx, r: usize, c: usize) -> TokenStream {
+    let na = na(ctx);
+    quote!(#na::SMatrix<Scalar, #r, #c>)
+}
+
+/// An `r × c` matrix from its entries in row order.
+fn from_entries(ctx: &EmitCtx, r: usize, c: usize, entries: Vec<TokenStream>) -> TokenStream {
+    let ty = mat_ty(ctx, r, c);
+    quote!(<#ty>::from_row_slice(&[#(#entries),*]))
+}

@@ -1,0 +1,194 @@
+//! The reduced system `A w = c` bound in a body, and the accelerations `q̈_i = B_i w_i −
+//! |q̇_i|² q_i` from its solution `w`.
+
+use super::body::{Body, Ops};
+use crate::check::Manifold;
+use crate::emit::names::Names;
+use crate::mechanics::Mechanics;
+use crate::symbolic::graph::Id;
+use crate::symbolic::poly::{Coeff, Poly};
+use proc_macro2::{Ident, TokenStream};
+use quote::{format_ident, quote};
+
+/// The reduced system `A w = c` of a function, bound as locals: the lower triangle of `A`
+/// (`None` at structural zeros), `c`, and each link's `|q̇_i|²`.
+pub(super) struct System {
+    pub(super) a: Vec<Vec<Option<TokenStream>>>,
+    pub(super) c: Vec<Option<TokenStream>>,
+    pub(super) speeds: Vec<Ident>,
+}
+
+/// Puts `A`, `c`, `|q̇_i|²` and the `extra` polynomials into the body's one graph (so that they
+/// share subexpressions), binds `A`, `c` and the speeds, and returns the roots of `extra`
+/// (emitted later by the caller, where it needs them).
+pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (System, Vec<Id>) {
+    let r = &mech.reduced;
+    let n = r.a.rows;
+    let mut polys: Vec<&Poly> = Vec::new();
+    let mut index = Vec::new();
+    for i in 0..n {
+        for j in 0..=i {
+            if !r.a.at(i, j).is_zero() {
+                index.push((i, j));
+                polys.push(r.a.at(i, j));
+            }
+        }
+    }
+    let nz_a = polys.len();
+    for i in 0..n {
+        polys.push(r.c.at(i, 0));
+    }
+    // |q̇_i|², in the same graph as A and c so that a copy inside c is computed once.
+    let speeds: Vec<Poly> = mech
+        .links
+        .iter()
+        .map(|link| {
+            link.qd
+                .iter()
+                .fold(Poly::zero(), |acc, &s| acc.add(&Poly::sym(s).pow(2)))
+        })
+        .collect();
+    let nz_c = polys.len();
+    polys.extend(speeds.iter());
+    let nz_v = polys.len();
+    polys.extend(extra.iter().copied());
+    let roots = b.roots(&polys);
+    let mut a: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
+    for (k, &(i, j)) in index.iter().enumerate() {
+        let e = b.expr(roots[k]);
+        let nm = format_ident!("_a{}_{}", i, j);
+        b.bind_named(&nm, e);
+        a[i][j] = Some(quote!(#nm));
+    }
+    let mut c: Vec<Option<TokenStream>> = Vec::new();
+    for i in 0..n {
+        if r.c.at(i, 0).is_zero() {
+            c.push(None);
+            continue;
+        }
+        let e = b.expr(roots[nz_a + i]);
+        let nm = format_ident!("_c{}", i);
+        b.bind_named(&nm, e);
+        c.push(Some(quote!(#nm)));
+    }
+    let speeds: Vec<Ident> = (0..mech.links.len())
+        .map(|li| {
+            let e = b.expr(roots[nz_c + li]);
+            let nm = format_ident!("_v{}", li);
+            b.bind_named(&nm, e);
+            nm
+        })
+        .collect();
+    (System { a, c, speeds }, roots[nz_v..].to_vec())
+}
+
+/// `B_i w` for one link: `w S q` on S¹ (one unknown), `w × q` on S² (three); `None` for
+/// structurally zero components.
+pub(super) fn tangent_map(
+    manifold: Manifold,
+    q: &[Ident],
+    w: &[Option<TokenStream>],
+    ops: &mut Ops,
+) -> Vec<Option<TokenStream>> {
+    match manifold {
+        Manifold::S1 => {
+            let (q1, q2) = (&q[0], &q[1]);
+            match &w[0] {
+                None => vec![None, None],
+                Some(w0) => {
+                    ops.mul += 2;
+                    vec![Some(quote!(-(#w0 * #q2))), Some(quote!(#w0 * #q1))]
+                }
+            }
+        }
+        Manifold::S2 => {
+            // (w × q)_k = w_a q_b − w_b q_a for (k, a, b) cyclic.
+            let cross = |a: usize, bb: usize, ops: &mut Ops| -> Option<TokenStream> {
+                let (qa, qb) = (&q[bb], &q[a]);
+                let t1 = w[a].as_ref().map(|wa| quote!(#wa * #qa));
+                let t2 = w[bb].as_ref().map(|wb| quote!(#wb * #qb));
+                match (t1, t2) {
+                    (Some(x), Some(y)) => {
+                        ops.mul += 2;
+                        ops.add += 1;
+                        Some(quote!(#x - #y))
+                    }
+                    (Some(x), None) => {
+                        ops.mul += 1;
+                        Some(x)
+                    }
+                    (None, Some(y)) => {
+                        ops.mul += 1;
+                        Some(quote!(-(#y)))
+                    }
+                    (None, None) => None,
+                }
+            };
+            vec![cross(1, 2, ops), cross(2, 0, ops), cross(0, 1, ops)]
+        }
+    }
+}
+
+/// Offsets of each link's block in the reduced unknowns `w`.
+pub(super) fn reduced_offsets(mech: &Mechanics) -> Vec<usize> {
+    mech.reduced
+        .sizes
+        .iter()
+        .scan(0, |acc, &s| {
+            let o = *acc;
+            *acc += s;
+            Some(o)
+        })
+        .collect()
+}
+
+/// The link components' local names, and registers them (and the velocities) as used.
+pub(super) fn link_idents(
+    b: &mut Body,
+    names: &Names,
+    mech: &Mechanics,
+) -> Vec<(Vec<Ident>, Vec<Ident>)> {
+    mech.links
+        .iter()
+        .map(|link| {
+            for &s in link.q.iter().chain(&link.qd) {
+                b.use_sym(s);
+            }
+            (
+                link.q.iter().map(|&s| names.rust(s)).collect(),
+                link.qd.iter().map(|&s| names.rust(s)).collect(),
+            )
+        })
+        .collect()
+}
+
+/// `q̈_i = B_i w_i − |q̇_i|² q_i` for every link, in ambient order.
+pub(super) fn accelerations(
+    b: &mut Body,
+    mech: &Mechanics,
+    ids: &[(Vec<Ident>, Vec<Ident>)],
+    speeds: &[Ident],
+    w: &[Option<TokenStream>],
+    ops: &mut Ops,
+) -> Vec<TokenStream> {
+    let woff = reduced_offsets(mech);
+    let mut outs = Vec::new();
+    for (li, (q, _)) in ids.iter().enumerate() {
+        let v2 = &speeds[li];
+        let zero = b.konst(&Coeff::from_integer(0.into()));
+        let size = mech.reduced.sizes[li];
+        let tangent = tangent_map(mech.manifolds[li], q, &w[woff[li]..woff[li] + size], ops);
+        for (k, t) in tangent.into_iter().enumerate() {
+            let qk = &q[k];
+            ops.mul += 1;
+            outs.push(match t {
+                Some(t) => {
+                    ops.add += 1;
+                    quote!(#t - #v2 * #qk)
+                }
+                None => quote!(#zero - #v2 * #qk),
+            });
+        }
+    }
+    outs
+}

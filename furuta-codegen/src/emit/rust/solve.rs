@@ -1,0 +1,201 @@
+//! The unrolled LDLᵀ factorisation of the reduced system and its substitutions, in a
+//! fill-reducing order, with structural zeros skipped.
+
+use super::body::{Body, Ops};
+use crate::symbolic::poly::Coeff;
+use num_traits::One;
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+use std::collections::BTreeSet;
+
+/// A fill-reducing elimination order for the LDLᵀ factorisation of a symmetric matrix whose
+/// structural zeros are known (`a[i][j]` for `j ≤ i`, `None` when zero): greedy minimum degree
+/// on the graph of its nonzeros, with ties broken by the lower index, so a dense matrix keeps
+/// its natural order. Eliminating a node joins its remaining neighbours (the fill); nodes whose
+/// neighbours are few go first, e.g. the diagonal block of a spherical link coupled only to
+/// one other link.
+fn elimination_order(a: &[Vec<Option<TokenStream>>]) -> Vec<usize> {
+    let n = a.len();
+    let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for i in 0..n {
+        for j in 0..i {
+            if a[i][j].is_some() {
+                adj[i].insert(j);
+                adj[j].insert(i);
+            }
+        }
+    }
+    let mut left: BTreeSet<usize> = (0..n).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(&p) = left.iter().min_by_key(|&&i| (adj[i].len(), i)) {
+        left.remove(&p);
+        order.push(p);
+        let nb: Vec<usize> = adj[p].iter().copied().collect();
+        for &x in &nb {
+            adj[x].remove(&p);
+            for &y in &nb {
+                if x != y {
+                    adj[x].insert(y);
+                }
+            }
+        }
+    }
+    order
+}
+
+/// `base − s₁ − s₂ − …` (or `−(s₁) − …` without a base); `None` when there is nothing.
+pub(super) fn sum_into(
+    base: Option<TokenStream>,
+    subs: Vec<TokenStream>,
+    ops: &mut Ops,
+) -> Option<TokenStream> {
+    let mut acc = base;
+    for s in subs {
+        ops.add += 1;
+        acc = Some(match acc {
+            Some(a) => quote!(#a - #s),
+            None => quote!(-(#s)),
+        });
+    }
+    acc
+}
+
+/// A signed sum of terms (`true` = subtracted); `None` when there are none.
+pub(super) fn signed_sum(terms: Vec<(bool, TokenStream)>, ops: &mut Ops) -> Option<TokenStream> {
+    let (pos, neg): (Vec<_>, Vec<_>) = terms.into_iter().partition(|(n, _)| !n);
+    let mut it = pos.into_iter().map(|(_, t)| t);
+    let base = it.next();
+    let mut acc = base;
+    for p in it {
+        ops.add += 1;
+        acc = acc.map(|a| quote!(#a + #p));
+    }
+    sum_into(acc, neg.into_iter().map(|(_, t)| t).collect(), ops)
+}
+
+/// An unrolled LDLᵀ factorisation `P A Pᵀ = L D Lᵀ` bound in a body, in a fill-reducing
+/// elimination order `P` (see [`elimination_order`]), whose structural zeros are skipped.
+pub(super) struct Ldl {
+    order: Vec<usize>,
+    /// `l[i][j]` (`i > j`, permuted indices), `None` at structural zeros.
+    l: Vec<Vec<Option<TokenStream>>>,
+    /// `1 / d_j`.
+    inv_d: Vec<TokenStream>,
+}
+
+impl Ldl {
+    /// Factorises the matrix whose lower triangle is `a` (`a[i][j]`, `j ≤ i`).
+    pub(super) fn factorise(b: &mut Body, a: &[Vec<Option<TokenStream>>], ops: &mut Ops) -> Ldl {
+        let n = a.len();
+        let order = elimination_order(a);
+        let at = |i: usize, j: usize| {
+            let (r, c) = (order[i].max(order[j]), order[i].min(order[j]));
+            a[r][c].clone()
+        };
+        // l[i][j] (i > j), e[i][j] = l[i][j] d[j], d[j], inv_d[j].
+        let mut l: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
+        let mut e: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
+        let mut inv_d: Vec<TokenStream> = Vec::new();
+        for j in 0..n {
+            // d_j = a_jj − Σ_k l_jk e_jk
+            let mut subs = Vec::new();
+            for k in 0..j {
+                if let (Some(ljk), Some(ejk)) = (&l[j][k], &e[j][k]) {
+                    ops.mul += 1;
+                    subs.push(quote!(#ljk * #ejk));
+                }
+            }
+            let dj = sum_into(at(j, j), subs, ops)
+                .unwrap_or_else(|| b.konst(&Coeff::from_integer(0.into())));
+            let dn = format_ident!("_d{}", j);
+            b.bind_named(&dn, dj);
+            let idn = format_ident!("_inv_d{}", j);
+            ops.div += 1;
+            let one = b.konst(&Coeff::one());
+            b.bind_named(&idn, quote!(#one / #dn));
+            inv_d.push(quote!(#idn));
+            for i in j + 1..n {
+                // e_ij = a_ij − Σ_k l_ik e_jk, l_ij = e_ij / d_j
+                let mut subs = Vec::new();
+                for k in 0..j {
+                    if let (Some(lik), Some(ejk)) = (&l[i][k], &e[j][k]) {
+                        ops.mul += 1;
+                        subs.push(quote!(#lik * #ejk));
+                    }
+                }
+                let base = at(i, j);
+                let plain = subs.is_empty();
+                if let Some(num) = sum_into(base, subs, ops) {
+                    let eij = if plain {
+                        num
+                    } else {
+                        let nm = format_ident!("_e{}_{}", i, j);
+                        b.bind_named(&nm, num);
+                        quote!(#nm)
+                    };
+                    let nm = format_ident!("_l{}_{}", i, j);
+                    let idj = &inv_d[j];
+                    ops.mul += 1;
+                    b.bind_named(&nm, quote!(#eij * #idj));
+                    l[i][j] = Some(quote!(#nm));
+                    e[i][j] = Some(eij);
+                }
+            }
+        }
+        Ldl { order, l, inv_d }
+    }
+
+    /// Solves `A x = rhs` (`None` entries are structural zeros) by forward substitution
+    /// `L y = P rhs`, `z = y / d`, back substitution `Lᵀ v = z`, `x = Pᵀ v`. The intermediate
+    /// and result locals are named `_<y>i` and `_<x>i`; the result is in the original order,
+    /// `None` where it is structurally zero.
+    pub(super) fn solve(
+        &self,
+        b: &mut Body,
+        rhs: &[Option<TokenStream>],
+        (y_name, x_name): (&str, &str),
+        ops: &mut Ops,
+    ) -> Vec<Option<TokenStream>> {
+        let n = rhs.len();
+        let (order, l) = (&self.order, &self.l);
+        let mut y: Vec<Option<TokenStream>> = Vec::new();
+        for i in 0..n {
+            let mut subs = Vec::new();
+            for (k, yk) in y.iter().enumerate().take(i) {
+                if let (Some(lik), Some(yk)) = (&l[i][k], yk) {
+                    ops.mul += 1;
+                    subs.push(quote!(#lik * #yk));
+                }
+            }
+            let v = sum_into(rhs[order[i]].clone(), subs, ops).map(|e| {
+                let nm = format_ident!("_{}{}", y_name, i);
+                b.bind_named(&nm, e);
+                quote!(#nm)
+            });
+            y.push(v);
+        }
+        let mut x: Vec<Option<TokenStream>> = vec![None; n];
+        let mut v: Vec<Option<TokenStream>> = vec![None; n];
+        for i in (0..n).rev() {
+            let mut subs = Vec::new();
+            for k in i + 1..n {
+                if let (Some(lki), Some(vk)) = (&l[k][i], &v[k]) {
+                    ops.mul += 1;
+                    subs.push(quote!(#lki * #vk));
+                }
+            }
+            let z = y[i].clone().map(|yi| {
+                let idi = &self.inv_d[i];
+                ops.mul += 1;
+                quote!(#yi * #idi)
+            });
+            v[i] = sum_into(z, subs, ops).map(|e| {
+                let nm = format_ident!("_{}{}", x_name, order[i]);
+                b.bind_named(&nm, e);
+                quote!(#nm)
+            });
+            x[order[i]] = v[i].clone();
+        }
+        x
+    }
+}
