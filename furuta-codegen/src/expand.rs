@@ -23,7 +23,7 @@ pub struct Derived {
     /// The generated items as tokens.
     pub tokens: TokenStream,
     /// Operation counts of each generated method.
-    pub ops: Vec<(String, emit::rust::Ops)>,
+    pub ops: Vec<(String, emit::rust::OpCount)>,
 }
 
 /// Runs the whole pipeline on macro input (`<runtime path>; <model>`).
@@ -38,7 +38,7 @@ pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
     })
 }
 
-type Forms = (String, String, Vec<(String, emit::rust::Ops)>);
+type Forms = (String, String, Vec<(String, emit::rust::OpCount)>);
 type Failure = (Option<emit::Fallback>, syn::Error);
 
 // `syn::Error` is larger when proc-macro2 records line and column (the `furuta check` build).

@@ -100,26 +100,9 @@ pub struct ParameterInfo {
     pub doc: &'static str,
 }
 
-/// Arithmetic operations of one generated function, counted at expansion.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct OpCount {
-    /// Additions and subtractions.
-    pub add: u32,
-    /// Multiplications.
-    pub mul: u32,
-    /// Divisions.
-    pub div: u32,
-    /// Square roots.
-    pub sqrt: u32,
-}
-
-impl OpCount {
-    /// All operations.
-    #[must_use]
-    pub const fn total(&self) -> u32 {
-        self.add + self.mul + self.div + self.sqrt
-    }
-}
+/// Arithmetic operations of one generated function, counted at expansion (shared with the
+/// compiler, which counts into it).
+pub use furuta_opcount::OpCount;
 
 /// Exact Jacobians of the forward dynamics at one state, with the acceleration itself.
 ///

@@ -75,7 +75,7 @@ pub fn emit(
     mech: &Mechanics,
     text: &str,
     latex: &str,
-) -> (TokenStream, Vec<(String, rust::Ops)>) {
+) -> (TokenStream, Vec<(String, rust::OpCount)>) {
     let names = Names::new(m);
     let nq: usize = mech.links.iter().map(|l| l.q.len()).sum();
     let nu = m.torques.len() + m.motors.len();

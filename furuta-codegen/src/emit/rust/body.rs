@@ -10,31 +10,8 @@ use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-/// Counts of arithmetic operations in a generated function.
-#[derive(Clone, Copy, Default, Debug, PartialEq, Eq)]
-pub struct Ops {
-    /// Additions and subtractions.
-    pub add: u32,
-    /// Multiplications.
-    pub mul: u32,
-    /// Divisions.
-    pub div: u32,
-    /// Square roots.
-    pub sqrt: u32,
-}
-
-impl Ops {
-    /// The sum of two counts.
-    #[must_use]
-    pub fn plus(self, o: Ops) -> Ops {
-        Ops {
-            add: self.add + o.add,
-            mul: self.mul + o.mul,
-            div: self.div + o.div,
-            sqrt: self.sqrt + o.sqrt,
-        }
-    }
-}
+/// Counts of arithmetic operations in a generated function (the runtime's `OpCount`).
+pub use furuta_opcount::OpCount;
 
 /// Emits the lets and the expressions of one function's outputs.
 pub struct Body<'n> {
@@ -46,16 +23,7 @@ pub struct Body<'n> {
     next: usize,
     syms: BTreeSet<Sym>,
     consts: BTreeMap<Coeff, Ident>,
-    ops: Ops,
-}
-
-/// `base * base * …` (`e` factors).
-fn power(base: &TokenStream, e: u32) -> TokenStream {
-    let mut acc = base.clone();
-    for _ in 1..e {
-        acc = quote!(#acc * #base);
-    }
-    acc
+    ops: OpCount,
 }
 
 /// The local name of a constant: `_k2` for 2, `_k1_2` for ½, `_km3` for −3. Every local the
@@ -87,13 +55,60 @@ impl<'n> Body<'n> {
             next: 0,
             syms: BTreeSet::new(),
             consts: BTreeMap::new(),
-            ops: Ops::default(),
+            ops: OpCount::default(),
         }
     }
 
-    /// Operation counts of what has been emitted so far.
-    pub fn ops(&self) -> Ops {
-        self.ops
+    /// `a * b`, counted.
+    pub fn mul(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
+        self.ops.mul += 1;
+        quote!(#a * #b)
+    }
+
+    /// `a / b`, counted.
+    pub fn div(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
+        self.ops.div += 1;
+        quote!(#a / #b)
+    }
+
+    /// `a + b`, counted.
+    pub fn add(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
+        self.ops.add += 1;
+        quote!(#a + #b)
+    }
+
+    /// `a - b`, counted.
+    pub fn sub(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
+        self.ops.add += 1;
+        quote!(#a - #b)
+    }
+
+    /// `-(a)`: a sign change, free (it folds into the neighbouring operation).
+    pub fn neg(&self, a: &TokenStream) -> TokenStream {
+        quote!(-(#a))
+    }
+
+    /// `a * a * …` (`e` factors), counted.
+    fn power(&mut self, a: &TokenStream, e: u32) -> TokenStream {
+        let mut acc = a.clone();
+        for _ in 1..e {
+            acc = self.mul(&acc, a);
+        }
+        acc
+    }
+
+    /// A sum of terms, left to right, counted (`None` when there are none).
+    pub fn sum_of(&mut self, parts: Vec<TokenStream>) -> Option<TokenStream> {
+        let mut it = parts.into_iter();
+        let first = it.next()?;
+        Some(it.fold(first, |acc, p| self.add(&acc, &p)))
+    }
+
+    /// A product of factors, left to right, counted (`None` when there are none).
+    pub fn product_of(&mut self, parts: Vec<TokenStream>) -> Option<TokenStream> {
+        let mut it = parts.into_iter();
+        let first = it.next()?;
+        Some(it.fold(first, |acc, p| self.mul(&acc, &p)))
     }
 
     /// Registers a symbol as read by the function, so the prologue binds it.
@@ -164,9 +179,7 @@ impl<'n> Body<'n> {
         let e = match node {
             Node::Num(c) => return self.konst(&c),
             Node::Sym(s) => {
-                if self.syms.insert(s) && matches!(s, Sym::Derived(_)) {
-                    self.ops.div += 1;
-                }
+                self.syms.insert(s);
                 let n = self.names.rust(s);
                 return quote!(#n);
             }
@@ -186,8 +199,7 @@ impl<'n> Body<'n> {
                         quote!(#n)
                     }
                 };
-                self.ops.mul += e - 1;
-                power(&base, e)
+                self.power(&base, e)
             }
             Node::Mul(ch) => self.product(&ch),
             Node::Add(ch) => self.sum(&ch),
@@ -238,17 +250,14 @@ impl<'n> Body<'n> {
         if parts.is_empty() {
             return self.konst(&Coeff::one());
         }
-        self.ops.mul += parts.len() as u32 - 1;
-        let mut it = parts.into_iter();
-        let first = it.next().unwrap_or_default();
-        it.fold(first, |acc, p| quote!(#acc * #p))
+        self.product_of(parts).unwrap_or_default()
     }
 
     fn product(&mut self, ch: &[Id]) -> TokenStream {
         let (neg, k, rest) = self.split_product(ch);
         let body = self.product_abs(k, &rest);
         if neg {
-            quote!(-(#body))
+            self.neg(&body)
         } else {
             body
         }
@@ -276,25 +285,25 @@ impl<'n> Body<'n> {
                 pos.push(t);
             }
         }
-        self.ops.add += (pos.len() + neg.len()).saturating_sub(1) as u32;
         let mut acc = match pos.first() {
             Some(f) => f.clone(),
             None => {
                 let first = neg.remove(0);
-                quote!(-(#first))
+                self.neg(&first)
             }
         };
         for p in pos.into_iter().skip(1) {
-            acc = quote!(#acc + #p);
+            acc = self.add(&acc, &p);
         }
         for n in neg {
-            acc = quote!(#acc - #n);
+            acc = self.sub(&acc, &n);
         }
         acc
     }
 
-    /// The prologue binding every symbol used, then the lets.
-    pub fn finish(mut self, ctx: &EmitCtx) -> TokenStream {
+    /// The prologue binding every symbol used, then the lets; with the operation count of the
+    /// whole body.
+    pub fn finish(mut self, ctx: &EmitCtx) -> (TokenStream, OpCount) {
         // A derived parameter is computed from parameters, bound before it (`Param < Derived`).
         let derived: Vec<Sym> = self
             .syms
@@ -323,6 +332,7 @@ impl<'n> Body<'n> {
                 Sym::Derived(i) => match self.names.derived[i as usize] {
                     crate::check::Derived::Reciprocal(p) => {
                         let p = self.names.rust(Sym::Param(p as u16));
+                        self.ops.div += 1;
                         quote!(#krate::__private::c::<Scalar>(1.0f64) / #p)
                     }
                 },
@@ -357,10 +367,11 @@ impl<'n> Body<'n> {
                 "a constant of the derived equations is outside the range of `f64`; rescale the model's numbers"
             );),
         });
-        quote! {
+        let code = quote! {
             #(#consts)*
             #(#pro)*
             #(#lets)*
-        }
+        };
+        (code, self.ops)
     }
 }

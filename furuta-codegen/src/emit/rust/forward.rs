@@ -1,6 +1,6 @@
 //! The forward dynamics `q̈ = f(q, q̇, u)`.
 
-use super::body::{Body, Ops};
+use super::body::Body;
 use super::reduced::{accelerations, bind_system, link_idents};
 use super::solve::Ldl;
 use super::{from_entries, vec_ty, EmitCtx, Method};
@@ -14,13 +14,11 @@ pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method 
     let vu = vec_ty(ctx, names.inputs.len());
     let mut b = Body::new(names);
     let (sys, _) = bind_system(&mut b, mech, &[]);
-    let mut ops = Ops::default();
-    let ldl = Ldl::factorise(&mut b, &sys.a, &mut ops);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"), &mut ops);
+    let ldl = Ldl::factorise(&mut b, &sys.a);
+    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
     let ids = link_idents(&mut b, names, mech);
-    let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w, &mut ops);
-    let ops = ops.plus(b.ops());
-    let body = b.finish(ctx);
+    let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
+    let (body, ops) = b.finish(ctx);
     let ret = from_entries(ctx, ctx.nq, 1, outs);
     Method {
         name: "forward_dynamics".into(),

@@ -5,7 +5,7 @@
 //! The polynomials `∂A/∂q_k`, `∂c/∂x` are exact derivatives of the emitted `A` and `c`, built
 //! into the same graph; structural zeros are skipped.
 
-use super::body::{Body, Ops};
+use super::body::Body;
 use super::reduced::{
     accelerations, bind_system, link_idents, reduced_offsets, tangent_map, System,
 };
@@ -133,7 +133,6 @@ struct Jac<'a, 'n> {
     ctx: &'a EmitCtx,
     mech: &'a Mechanics,
     b: Body<'n>,
-    ops: Ops,
     sys: System,
     ldl: Ldl,
     w: Vec<Option<TokenStream>>,
@@ -173,14 +172,13 @@ impl Jac<'_, '_> {
             let e = self.b.expr(self.droots[k]);
             let nm = format_ident!("_da{}_{}_{}", i, j, v.short());
             self.b.bind_named(&nm, e);
+            let nm = quote!(#nm);
             if let Some(wj) = &self.w[j] {
-                self.ops.mul += 1;
-                subs[i].push(quote!(#nm * #wj));
+                subs[i].push(self.b.mul(&nm, wj));
             }
             if i != j {
                 if let Some(wi) = &self.w[i] {
-                    self.ops.mul += 1;
-                    subs[j].push(quote!(#nm * #wi));
+                    subs[j].push(self.b.mul(&nm, wi));
                 }
             }
         }
@@ -193,7 +191,7 @@ impl Jac<'_, '_> {
         let rhs = subs
             .into_iter()
             .enumerate()
-            .map(|(i, s)| sum_into(dc_names[i].clone(), s, &mut self.ops))
+            .map(|(i, s)| sum_into(&mut self.b, dc_names[i].clone(), s))
             .collect();
         (rhs, one)
     }
@@ -205,10 +203,10 @@ impl Jac<'_, '_> {
             let size = self.mech.reduced.sizes[li];
             let range = self.woff[li]..self.woff[li] + size;
             out.push(tangent_map(
+                &mut self.b,
                 self.mech.manifolds[li],
                 q,
                 &x[range],
-                &mut self.ops,
             ));
         }
         out
@@ -223,9 +221,7 @@ impl Jac<'_, '_> {
         let mut e = vec![None; n];
         e[j] = Some(self.b.konst(&Coeff::one()));
         let names = (format!("yz{j}_"), format!("z{j}_"));
-        let z = self
-            .ldl
-            .solve(&mut self.b, &e, (&names.0, &names.1), &mut self.ops);
+        let z = self.ldl.solve(&mut self.b, &e, (&names.0, &names.1));
         let mut bz = Vec::with_capacity(self.ctx.nq);
         for (li, t) in self.tangent(&z).into_iter().enumerate() {
             for (k, t) in t.into_iter().enumerate() {
@@ -263,10 +259,7 @@ impl Jac<'_, '_> {
                 });
                 bz.iter()
                     .map(|t| match (t, &rj) {
-                        (Some(t), Some(rj)) => {
-                            self.ops.mul += 1;
-                            Some(quote!(#rj * #t))
-                        }
+                        (Some(t), Some(rj)) => Some(self.b.mul(rj, t)),
                         _ => None,
                     })
                     .collect()
@@ -274,7 +267,7 @@ impl Jac<'_, '_> {
             _ => {
                 let y = format!("y{}", v.tag);
                 let x = format!("w{}", v.tag);
-                let dw = self.ldl.solve(&mut self.b, rhs, (&y, &x), &mut self.ops);
+                let dw = self.ldl.solve(&mut self.b, rhs, (&y, &x));
                 self.tangent(&dw).into_iter().flatten().collect()
             }
         }
@@ -327,13 +320,14 @@ impl Jac<'_, '_> {
                     Sym::Qd(l, m) if l as usize == li => {
                         // ∂(|q̇_i|² q_i)/∂q̇_im = 2 q̇_im q_i.
                         let (q, qdn) = &self.ids[li];
-                        let (dm, qk, two) = (&qdn[m as usize], &q[k], &self.two);
-                        self.ops.mul += 2;
-                        terms.push((true, quote!(#two * #dm * #qk)));
+                        let (dm, qk) = (&qdn[m as usize], &q[k]);
+                        let (dm, qk) = (quote!(#dm), quote!(#qk));
+                        let t = self.b.mul(&self.two, &dm);
+                        terms.push((true, self.b.mul(&t, &qk)));
                     }
                     _ => {}
                 }
-                let e = signed_sum(terms, &mut self.ops);
+                let e = signed_sum(&mut self.b, terms);
                 match v.sym {
                     Sym::Q(..) => self.jq[row][v.col] = e,
                     Sym::Qd(..) => self.jqd[row][v.col] = e,
@@ -353,11 +347,10 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
     let (sys, droots) = bind_system(&mut b, mech, &refs);
-    let mut ops = Ops::default();
-    let ldl = Ldl::factorise(&mut b, &sys.a, &mut ops);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"), &mut ops);
+    let ldl = Ldl::factorise(&mut b, &sys.a);
+    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
     let ids = link_idents(&mut b, names, mech);
-    let qdd = accelerations(&mut b, mech, &ids, &sys.speeds, &w, &mut ops);
+    let qdd = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let zero = b.konst(&Coeff::from_integer(0.into()));
     let two = b.konst(&Coeff::from_integer(2.into()));
     let n = w.len();
@@ -365,7 +358,6 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
         ctx,
         mech,
         b,
-        ops,
         single: d.single_patterns(&w),
         sys,
         ldl,
@@ -385,7 +377,6 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
         let bdw = jac.response(v, &rhs, &one);
         jac.fill_column(v, &bdw);
     }
-    let ops = jac.ops.plus(jac.b.ops());
     let flat = |m: Entries| -> Vec<TokenStream> {
         m.into_iter()
             .flatten()
@@ -396,7 +387,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let ret_q = from_entries(ctx, nq, nq, flat(jac.jq));
     let ret_qd = from_entries(ctx, nq, nq, flat(jac.jqd));
     let ret_u = from_entries(ctx, nq, nu, flat(jac.ju));
-    let body = jac.b.finish(ctx);
+    let (body, ops) = jac.b.finish(ctx);
     let (vq, vu, krate) = (vec_ty(ctx, nq), vec_ty(ctx, nu), &ctx.krate);
     Method {
         name: "forward_dynamics_jacobians".into(),

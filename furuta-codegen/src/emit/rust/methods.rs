@@ -1,7 +1,7 @@
 //! Assembly of the generated `impl`'s methods: one body per method, built from the derived
 //! polynomials.
 
-use super::body::{Body, Ops};
+use super::body::{Body, OpCount};
 use super::{from_entries, mat_ty, na, vec_ty, EmitCtx, Method};
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
@@ -41,7 +41,7 @@ fn method(
     args: TokenStream,
     ty: TokenStream,
     code: (TokenStream, TokenStream),
-    ops: Ops,
+    ops: OpCount,
 ) -> Method {
     let doc = format!(" {doc}");
     let ident = format_ident!("{}", name);
@@ -73,9 +73,8 @@ fn matrix_fn(
     let refs: Vec<&Poly> = m.data.iter().collect();
     let roots = b.roots(&refs);
     let entries: Vec<TokenStream> = roots.into_iter().map(|r| b.expr(r)).collect();
-    let ops = b.ops();
     let ret = from_entries(ctx, m.rows, m.cols, entries);
-    let body = b.finish(ctx);
+    let (body, ops) = b.finish(ctx);
     let ty = mat_ty(ctx, m.rows, m.cols);
     method(name, doc, args, ty, (body, ret), ops)
 }
@@ -102,8 +101,7 @@ fn matrices_fn(
         rets.push(from_entries(ctx, m.rows, m.cols, entries));
         tys.push(mat_ty(ctx, m.rows, m.cols));
     }
-    let ops = b.ops();
-    let body = b.finish(ctx);
+    let (body, ops) = b.finish(ctx);
     let code = (body, quote!((#(#rets),*)));
     method(name, doc, args, quote!((#(#tys),*)), code, ops)
 }
@@ -119,8 +117,7 @@ fn scalar_fn(
     let mut b = Body::new(names);
     let roots = b.roots(&[p]);
     let e = b.expr(roots[0]);
-    let ops = b.ops();
-    let body = b.finish(ctx);
+    let (body, ops) = b.finish(ctx);
     method(name, doc, args, quote!(Scalar), (body, e), ops)
 }
 
@@ -175,8 +172,7 @@ fn positions(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
         let es: Vec<TokenStream> = chunk.iter().map(|&r| b.expr(r)).collect();
         vecs.push(quote!(#na::Vector3::new(#(#es),*)));
     }
-    let ops = b.ops();
-    let body = b.finish(ctx);
+    let (body, ops) = b.finish(ctx);
     let n = mech.positions.len();
     let vq = vec_ty(ctx, ctx.nq);
     Method {
@@ -331,6 +327,16 @@ fn forces(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Vec<Method> {
     ]
 }
 
+/// `Σ_k x_k y_k`, counted.
+fn dot<X: quote::ToTokens, Y: quote::ToTokens>(b: &mut Body, x: &[X], y: &[Y]) -> TokenStream {
+    let terms: Vec<TokenStream> = x
+        .iter()
+        .zip(y)
+        .map(|(x, y)| b.mul(&quote!(#x), &quote!(#y)))
+        .collect();
+    b.sum_of(terms).unwrap_or_default()
+}
+
 /// `residual`: the equations of motion's residual, link by link.
 fn residual(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
     let vq = vec_ty(ctx, ctx.nq);
@@ -347,7 +353,6 @@ fn residual(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
         ei.push(n);
     }
     let mut outs = Vec::new();
-    let mut ops = b.ops();
     for (l, link) in mech.links.iter().enumerate() {
         let off = ctx.offsets[l];
         let q: Vec<Ident> = link.q.iter().map(|&s| names.rust(s)).collect();
@@ -364,21 +369,21 @@ fn residual(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
         let e: Vec<&Ident> = (0..link.q.len()).map(|k| &ei[off + k]).collect();
         let dn = format_ident!("_n{}", l);
         let cn = format_ident!("_s{}", l);
-        let n = link.q.len() as u32;
-        ops = ops.plus(Ops {
-            add: 3 * (n - 1) + 1 + 2 * n,
-            mul: 3 * n + 2 * n,
-            div: 0,
-            sqrt: 0,
-        });
-        b.bind_named(&dn, quote!(#(#q * #e)+*));
-        b.bind_named(&cn, quote!(#(#q * #qdd)+* + #(#qd * #qd)+*));
+        let normal = dot(&mut b, &q, &e);
+        b.bind_named(&dn, normal);
+        let (accel, speed) = (dot(&mut b, &q, &qdd), dot(&mut b, &qd, &qd));
+        let constraint = b.add(&accel, &speed);
+        b.bind_named(&cn, constraint);
+        let (dn, cn) = (quote!(#dn), quote!(#cn));
         for k in 0..link.q.len() {
             let (qk, ek) = (&q[k], e[k]);
-            outs.push(quote!(#ek - #qk * #dn + #qk * #cn));
+            let (qk, ek) = (quote!(#qk), quote!(#ek));
+            let (qn, qc) = (b.mul(&qk, &dn), b.mul(&qk, &cn));
+            let tangential = b.sub(&ek, &qn);
+            outs.push(b.add(&tangential, &qc));
         }
     }
-    let body = b.finish(ctx);
+    let (body, ops) = b.finish(ctx);
     let ret = from_entries(ctx, ctx.nq, 1, outs);
     Method {
         name: "residual".into(),

@@ -13,7 +13,7 @@ pub mod methods;
 mod reduced;
 mod solve;
 
-pub use body::{Body, Ops};
+pub use body::{Body, OpCount};
 pub use methods::methods;
 
 use proc_macro2::TokenStream;
@@ -36,7 +36,7 @@ pub struct Method {
     /// Its tokens.
     pub tokens: TokenStream,
     /// Its operation count.
-    pub ops: Ops,
+    pub ops: OpCount,
 }
 
 /// The path of the runtime's re-exported nalgebra.

@@ -1,7 +1,7 @@
 //! The reduced system `A w = c` bound in a body, and the accelerations `q̈_i = B_i w_i −
 //! |q̇_i|² q_i` from its solution `w`.
 
-use super::body::{Body, Ops};
+use super::body::Body;
 use crate::check::Manifold;
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
@@ -85,46 +85,37 @@ pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (S
 /// `B_i w` for one link: `w S q` on S¹ (one unknown), `w × q` on S² (three); `None` for
 /// structurally zero components.
 pub(super) fn tangent_map(
+    b: &mut Body,
     manifold: Manifold,
     q: &[Ident],
     w: &[Option<TokenStream>],
-    ops: &mut Ops,
 ) -> Vec<Option<TokenStream>> {
+    let name = |q: &Ident| quote!(#q);
     match manifold {
         Manifold::S1 => {
-            let (q1, q2) = (&q[0], &q[1]);
+            let (q1, q2) = (name(&q[0]), name(&q[1]));
             match &w[0] {
                 None => vec![None, None],
                 Some(w0) => {
-                    ops.mul += 2;
-                    vec![Some(quote!(-(#w0 * #q2))), Some(quote!(#w0 * #q1))]
+                    let t1 = b.mul(w0, &q2);
+                    vec![Some(b.neg(&t1)), Some(b.mul(w0, &q1))]
                 }
             }
         }
         Manifold::S2 => {
             // (w × q)_k = w_a q_b − w_b q_a for (k, a, b) cyclic.
-            let cross = |a: usize, bb: usize, ops: &mut Ops| -> Option<TokenStream> {
-                let (qa, qb) = (&q[bb], &q[a]);
-                let t1 = w[a].as_ref().map(|wa| quote!(#wa * #qa));
-                let t2 = w[bb].as_ref().map(|wb| quote!(#wb * #qb));
+            let mut cross = |a: usize, bb: usize| -> Option<TokenStream> {
+                let (qa, qb) = (name(&q[bb]), name(&q[a]));
+                let t1 = w[a].as_ref().map(|wa| b.mul(wa, &qa));
+                let t2 = w[bb].as_ref().map(|wb| b.mul(wb, &qb));
                 match (t1, t2) {
-                    (Some(x), Some(y)) => {
-                        ops.mul += 2;
-                        ops.add += 1;
-                        Some(quote!(#x - #y))
-                    }
-                    (Some(x), None) => {
-                        ops.mul += 1;
-                        Some(x)
-                    }
-                    (None, Some(y)) => {
-                        ops.mul += 1;
-                        Some(quote!(-(#y)))
-                    }
+                    (Some(x), Some(y)) => Some(b.sub(&x, &y)),
+                    (Some(x), None) => Some(x),
+                    (None, Some(y)) => Some(b.neg(&y)),
                     (None, None) => None,
                 }
             };
-            vec![cross(1, 2, ops), cross(2, 0, ops), cross(0, 1, ops)]
+            vec![cross(1, 2), cross(2, 0), cross(0, 1)]
         }
     }
 }
@@ -169,7 +160,6 @@ pub(super) fn accelerations(
     ids: &[(Vec<Ident>, Vec<Ident>)],
     speeds: &[Ident],
     w: &[Option<TokenStream>],
-    ops: &mut Ops,
 ) -> Vec<TokenStream> {
     let woff = reduced_offsets(mech);
     let mut outs = Vec::new();
@@ -177,17 +167,11 @@ pub(super) fn accelerations(
         let v2 = &speeds[li];
         let zero = b.konst(&Coeff::from_integer(0.into()));
         let size = mech.reduced.sizes[li];
-        let tangent = tangent_map(mech.manifolds[li], q, &w[woff[li]..woff[li] + size], ops);
+        let tangent = tangent_map(b, mech.manifolds[li], q, &w[woff[li]..woff[li] + size]);
         for (k, t) in tangent.into_iter().enumerate() {
             let qk = &q[k];
-            ops.mul += 1;
-            outs.push(match t {
-                Some(t) => {
-                    ops.add += 1;
-                    quote!(#t - #v2 * #qk)
-                }
-                None => quote!(#zero - #v2 * #qk),
-            });
+            let centripetal = b.mul(&quote!(#v2), &quote!(#qk));
+            outs.push(b.sub(&t.unwrap_or_else(|| zero.clone()), &centripetal));
         }
     }
     outs

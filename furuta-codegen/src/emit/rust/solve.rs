@@ -1,7 +1,7 @@
 //! The unrolled LDLᵀ factorisation of the reduced system and its substitutions, in a
 //! fill-reducing order, with structural zeros skipped.
 
-use super::body::{Body, Ops};
+use super::body::Body;
 use crate::symbolic::poly::Coeff;
 use num_traits::One;
 use proc_macro2::TokenStream;
@@ -45,32 +45,30 @@ fn elimination_order(a: &[Vec<Option<TokenStream>>]) -> Vec<usize> {
 
 /// `base − s₁ − s₂ − …` (or `−(s₁) − …` without a base); `None` when there is nothing.
 pub(super) fn sum_into(
+    b: &mut Body,
     base: Option<TokenStream>,
     subs: Vec<TokenStream>,
-    ops: &mut Ops,
 ) -> Option<TokenStream> {
     let mut acc = base;
     for s in subs {
-        ops.add += 1;
         acc = Some(match acc {
-            Some(a) => quote!(#a - #s),
-            None => quote!(-(#s)),
+            Some(a) => b.sub(&a, &s),
+            None => b.neg(&s),
         });
     }
     acc
 }
 
 /// A signed sum of terms (`true` = subtracted); `None` when there are none.
-pub(super) fn signed_sum(terms: Vec<(bool, TokenStream)>, ops: &mut Ops) -> Option<TokenStream> {
+pub(super) fn signed_sum(b: &mut Body, terms: Vec<(bool, TokenStream)>) -> Option<TokenStream> {
     let (pos, neg): (Vec<_>, Vec<_>) = terms.into_iter().partition(|(n, _)| !n);
     let mut it = pos.into_iter().map(|(_, t)| t);
     let base = it.next();
     let mut acc = base;
     for p in it {
-        ops.add += 1;
-        acc = acc.map(|a| quote!(#a + #p));
+        acc = acc.map(|a| b.add(&a, &p));
     }
-    sum_into(acc, neg.into_iter().map(|(_, t)| t).collect(), ops)
+    sum_into(b, acc, neg.into_iter().map(|(_, t)| t).collect())
 }
 
 /// An unrolled LDLᵀ factorisation `P A Pᵀ = L D Lᵀ` bound in a body, in a fill-reducing
@@ -85,7 +83,7 @@ pub(super) struct Ldl {
 
 impl Ldl {
     /// Factorises the matrix whose lower triangle is `a` (`a[i][j]`, `j ≤ i`).
-    pub(super) fn factorise(b: &mut Body, a: &[Vec<Option<TokenStream>>], ops: &mut Ops) -> Ldl {
+    pub(super) fn factorise(b: &mut Body, a: &[Vec<Option<TokenStream>>]) -> Ldl {
         let n = a.len();
         let order = elimination_order(a);
         let at = |i: usize, j: usize| {
@@ -101,31 +99,29 @@ impl Ldl {
             let mut subs = Vec::new();
             for k in 0..j {
                 if let (Some(ljk), Some(ejk)) = (&l[j][k], &e[j][k]) {
-                    ops.mul += 1;
-                    subs.push(quote!(#ljk * #ejk));
+                    subs.push(b.mul(ljk, ejk));
                 }
             }
-            let dj = sum_into(at(j, j), subs, ops)
+            let dj = sum_into(b, at(j, j), subs)
                 .unwrap_or_else(|| b.konst(&Coeff::from_integer(0.into())));
             let dn = format_ident!("_d{}", j);
             b.bind_named(&dn, dj);
             let idn = format_ident!("_inv_d{}", j);
-            ops.div += 1;
             let one = b.konst(&Coeff::one());
-            b.bind_named(&idn, quote!(#one / #dn));
+            let inv = b.div(&one, &quote!(#dn));
+            b.bind_named(&idn, inv);
             inv_d.push(quote!(#idn));
             for i in j + 1..n {
                 // e_ij = a_ij − Σ_k l_ik e_jk, l_ij = e_ij / d_j
                 let mut subs = Vec::new();
                 for k in 0..j {
                     if let (Some(lik), Some(ejk)) = (&l[i][k], &e[j][k]) {
-                        ops.mul += 1;
-                        subs.push(quote!(#lik * #ejk));
+                        subs.push(b.mul(lik, ejk));
                     }
                 }
                 let base = at(i, j);
                 let plain = subs.is_empty();
-                if let Some(num) = sum_into(base, subs, ops) {
+                if let Some(num) = sum_into(b, base, subs) {
                     let eij = if plain {
                         num
                     } else {
@@ -135,8 +131,8 @@ impl Ldl {
                     };
                     let nm = format_ident!("_l{}_{}", i, j);
                     let idj = &inv_d[j];
-                    ops.mul += 1;
-                    b.bind_named(&nm, quote!(#eij * #idj));
+                    let lij = b.mul(&eij, idj);
+                    b.bind_named(&nm, lij);
                     l[i][j] = Some(quote!(#nm));
                     e[i][j] = Some(eij);
                 }
@@ -154,7 +150,6 @@ impl Ldl {
         b: &mut Body,
         rhs: &[Option<TokenStream>],
         (y_name, x_name): (&str, &str),
-        ops: &mut Ops,
     ) -> Vec<Option<TokenStream>> {
         let n = rhs.len();
         let (order, l) = (&self.order, &self.l);
@@ -163,11 +158,10 @@ impl Ldl {
             let mut subs = Vec::new();
             for (k, yk) in y.iter().enumerate().take(i) {
                 if let (Some(lik), Some(yk)) = (&l[i][k], yk) {
-                    ops.mul += 1;
-                    subs.push(quote!(#lik * #yk));
+                    subs.push(b.mul(lik, yk));
                 }
             }
-            let v = sum_into(rhs[order[i]].clone(), subs, ops).map(|e| {
+            let v = sum_into(b, rhs[order[i]].clone(), subs).map(|e| {
                 let nm = format_ident!("_{}{}", y_name, i);
                 b.bind_named(&nm, e);
                 quote!(#nm)
@@ -180,16 +174,11 @@ impl Ldl {
             let mut subs = Vec::new();
             for k in i + 1..n {
                 if let (Some(lki), Some(vk)) = (&l[k][i], &v[k]) {
-                    ops.mul += 1;
-                    subs.push(quote!(#lki * #vk));
+                    subs.push(b.mul(lki, vk));
                 }
             }
-            let z = y[i].clone().map(|yi| {
-                let idi = &self.inv_d[i];
-                ops.mul += 1;
-                quote!(#yi * #idi)
-            });
-            v[i] = sum_into(z, subs, ops).map(|e| {
+            let z = y[i].clone().map(|yi| b.mul(&yi, &self.inv_d[i]));
+            v[i] = sum_into(b, z, subs).map(|e| {
                 let nm = format_ident!("_{}{}", x_name, order[i]);
                 b.bind_named(&nm, e);
                 quote!(#nm)
