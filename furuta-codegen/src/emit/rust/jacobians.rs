@@ -9,7 +9,7 @@ use super::body::Body;
 use super::reduced::{
     accelerations, bind_system, link_idents, reduced_offsets, tangent_map, System,
 };
-use super::solve::{signed_sum, sum_into, Ldl};
+use super::solve::{signed_sum, sum_into, Factorisation};
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::check::Manifold;
 use crate::emit::names::Names;
@@ -134,7 +134,7 @@ struct Jac<'a, 'n> {
     mech: &'a Mechanics,
     b: Body<'n>,
     sys: System,
-    ldl: Ldl,
+    ldl: Factorisation,
     w: Vec<Option<TokenStream>>,
     ids: Vec<(Vec<Ident>, Vec<Ident>)>,
     woff: Vec<usize>,
@@ -347,7 +347,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
     let (sys, droots) = bind_system(&mut b, mech, &refs);
-    let ldl = Ldl::factorise(&mut b, &sys.a);
+    let ldl = Factorisation::new(&mut b, &sys.a);
     let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
     let ids = link_idents(&mut b, names, mech);
     let qdd = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
@@ -397,7 +397,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
             /// row `i` is component `i` of `q̈`.
             ///
             /// Derived from the same reduced system: `A ∂w/∂x = ∂c/∂x − (∂A/∂x) w` reuses the
-            /// LDLᵀ factorisation of `A`, and `∂q̈_i/∂x = (∂B_i/∂x) w_i + B_i ∂w_i/∂x −
+            /// factorisation of `A`, and `∂q̈_i/∂x = (∂B_i/∂x) w_i + B_i ∂w_i/∂x −
             /// ∂(|q̇_i|² q_i)/∂x`. They differentiate the emitted function, an extension of the
             /// dynamics off the manifold; only their action on directions tangent to `TQ` is
             /// intrinsic (see `Jacobians`).

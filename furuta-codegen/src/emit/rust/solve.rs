@@ -71,6 +71,126 @@ pub(super) fn signed_sum(b: &mut Body, terms: Vec<(bool, TokenStream)>) -> Optio
     sum_into(b, acc, neg.into_iter().map(|(_, t)| t).collect())
 }
 
+/// A factorisation of the reduced matrix `A`, bound in a body, that solves `A x = rhs` for any
+/// number of right-hand sides: Cramer's rule for a 2 × 2 system (one division, for the
+/// determinant, and a shorter critical path than two dependent pivots), an unrolled LDLᵀ
+/// otherwise.
+pub(super) enum Factorisation {
+    /// `A⁻¹ = adj(A) / det A`.
+    Cramer(Cramer),
+    /// `P A Pᵀ = L D Lᵀ`.
+    Ldl(Ldl),
+}
+
+impl Factorisation {
+    /// Factorises the symmetric matrix whose lower triangle is `a` (`a[i][j]`, `j ≤ i`).
+    pub(super) fn new(b: &mut Body, a: &[Vec<Option<TokenStream>>]) -> Self {
+        if let [r0, r1] = a {
+            if let (Some(a00), Some(a11)) = (&r0[0], &r1[1]) {
+                let (a00, a10, a11) = (a00.clone(), r1[0].clone(), a11.clone());
+                return Factorisation::Cramer(Cramer::factorise(b, a00, a10, a11));
+            }
+        }
+        Factorisation::Ldl(Ldl::factorise(b, a))
+    }
+
+    /// Solves `A x = rhs` (`None` entries are structural zeros); the result locals are named
+    /// `_<x>i` (and the intermediates of the LDLᵀ substitutions `_<y>i`), `None` where the
+    /// result is structurally zero.
+    pub(super) fn solve(
+        &self,
+        b: &mut Body,
+        rhs: &[Option<TokenStream>],
+        names: (&str, &str),
+    ) -> Vec<Option<TokenStream>> {
+        match self {
+            Factorisation::Cramer(c) => c.solve(b, rhs, names),
+            Factorisation::Ldl(l) => l.solve(b, rhs, names),
+        }
+    }
+}
+
+/// A symmetric positive definite 2 × 2 matrix `[[a00, a10], [a10, a11]]` with the reciprocal of
+/// its determinant bound.
+pub(super) struct Cramer {
+    a00: TokenStream,
+    a10: Option<TokenStream>,
+    a11: TokenStream,
+    inv_det: TokenStream,
+}
+
+impl Cramer {
+    /// Binds `det = a00 a11 − a10²` and `1 / det`.
+    fn factorise(
+        b: &mut Body,
+        a00: TokenStream,
+        a10: Option<TokenStream>,
+        a11: TokenStream,
+    ) -> Self {
+        let diag = b.mul(&a00, &a11);
+        let det = match &a10 {
+            Some(a10) => {
+                let off = b.mul(a10, a10);
+                b.sub(&diag, &off)
+            }
+            None => diag,
+        };
+        b.bind_named(&format_ident!("_det"), det);
+        let one = b.konst(&Coeff::one());
+        let inv = b.div(&one, &quote!(_det));
+        b.bind_named(&format_ident!("_inv_det"), inv);
+        Cramer {
+            a00,
+            a10,
+            a11,
+            inv_det: quote!(_inv_det),
+        }
+    }
+
+    /// `x0 = (a11 r0 − a10 r1) / det`, `x1 = (a00 r1 − a10 r0) / det`, bound as `_<x>0`, `_<x>1`;
+    /// an entry of `rhs` used by both rows is bound first (as `_<y>i`) unless it is a name.
+    fn solve(
+        &self,
+        b: &mut Body,
+        rhs: &[Option<TokenStream>],
+        (y_name, x_name): (&str, &str),
+    ) -> Vec<Option<TokenStream>> {
+        let rhs: Vec<Option<TokenStream>> = rhs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let r = r.clone()?;
+                if self.a10.is_none() || r.clone().into_iter().count() == 1 {
+                    return Some(r);
+                }
+                let nm = format_ident!("_{}{}", y_name, i);
+                b.bind_named(&nm, r);
+                Some(quote!(#nm))
+            })
+            .collect();
+        let rows = [(&self.a11, &rhs[0], &rhs[1]), (&self.a00, &rhs[1], &rhs[0])];
+        let mut x = Vec::with_capacity(2);
+        for (i, (diag, own, other)) in rows.into_iter().enumerate() {
+            let mut terms = Vec::new();
+            if let Some(r) = own {
+                terms.push((false, b.mul(diag, r)));
+            }
+            if let (Some(a10), Some(r)) = (&self.a10, other) {
+                terms.push((true, b.mul(a10, r)));
+            }
+            let grouped = terms.len() > 1;
+            x.push(signed_sum(b, terms).map(|num| {
+                let num = if grouped { quote!((#num)) } else { num };
+                let e = b.mul(&num, &self.inv_det);
+                let nm = format_ident!("_{}{}", x_name, i);
+                b.bind_named(&nm, e);
+                quote!(#nm)
+            }));
+        }
+        x
+    }
+}
+
 /// An unrolled LDLᵀ factorisation `P A Pᵀ = L D Lᵀ` bound in a body, in a fill-reducing
 /// elimination order `P` (see [`elimination_order`]), whose structural zeros are skipped.
 pub(super) struct Ldl {
@@ -83,7 +203,7 @@ pub(super) struct Ldl {
 
 impl Ldl {
     /// Factorises the matrix whose lower triangle is `a` (`a[i][j]`, `j ≤ i`).
-    pub(super) fn factorise(b: &mut Body, a: &[Vec<Option<TokenStream>>]) -> Ldl {
+    fn factorise(b: &mut Body, a: &[Vec<Option<TokenStream>>]) -> Ldl {
         let n = a.len();
         let order = elimination_order(a);
         let at = |i: usize, j: usize| {
@@ -145,7 +265,7 @@ impl Ldl {
     /// `L y = P rhs`, `z = y / d`, back substitution `Lᵀ v = z`, `x = Pᵀ v`. The intermediate
     /// and result locals are named `_<y>i` and `_<x>i`; the result is in the original order,
     /// `None` where it is structurally zero.
-    pub(super) fn solve(
+    fn solve(
         &self,
         b: &mut Body,
         rhs: &[Option<TokenStream>],
