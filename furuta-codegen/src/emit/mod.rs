@@ -96,6 +96,12 @@ pub fn emit(
         nq,
     };
     let methods = rust::methods(&ctx, &names, mech);
+    let target = rust::prepared::Target {
+        name: &m.name,
+        vis: &m.vis,
+        nu,
+    };
+    let prepared = rust::prepared::items(&ctx, &names, mech, &target);
 
     let name = &m.name;
     let vis = &m.vis;
@@ -369,6 +375,8 @@ pub fn emit(
                 Self::forward_dynamics_jacobians(self, q, qd, input)
             }
         }
+
+        #prepared
     };
     (tokens, op_list)
 }

@@ -8,6 +8,7 @@ use crate::symbolic::poly::{Coeff, Poly, Sym};
 use num_traits::{One, Signed, ToPrimitive};
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
+use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 /// Counts of arithmetic operations in a generated function (the runtime's `OpCount`).
@@ -24,11 +25,77 @@ pub struct Body<'n> {
     syms: BTreeSet<Sym>,
     consts: BTreeMap<Coeff, Ident>,
     ops: OpCount,
+    /// In a prepared form: the parameter-only values read from `self.prepared`.
+    lifted: Option<&'n RefCell<Lifted>>,
+    /// Memo of which nodes depend on parameters only.
+    param_only: HashMap<Id, bool>,
+    /// The indices of the lifted values this body reads.
+    reads: BTreeSet<usize>,
+}
+
+/// The parameter-only values of a prepared form, computed once by `prepare()`: each an
+/// expression in the parameters (and the constants `_k…`), keyed by its text so that every
+/// occurrence shares one slot.
+#[derive(Default)]
+pub struct Lifted {
+    /// The expressions, in slot order.
+    pub exprs: Vec<TokenStream>,
+    keys: HashMap<String, usize>,
+    /// The constants the expressions use.
+    pub consts: BTreeSet<Coeff>,
+    /// The parameters the expressions use (`Sym::Param` indices).
+    pub params: BTreeSet<u16>,
+}
+
+impl Lifted {
+    /// The slot of an expression, added when new.
+    fn slot(&mut self, e: TokenStream) -> usize {
+        let key = e.to_string();
+        if let Some(&i) = self.keys.get(&key) {
+            return i;
+        }
+        self.exprs.push(e);
+        self.keys.insert(key, self.exprs.len() - 1);
+        self.exprs.len() - 1
+    }
+}
+
+/// `let _k…: Scalar = c(…);` for each constant.
+pub(super) fn const_lets<'a>(
+    krate: &TokenStream,
+    consts: impl Iterator<Item = (&'a Coeff, &'a Ident)>,
+) -> Vec<TokenStream> {
+    consts
+        .map(|(v, n)| match v.to_f64() {
+            Some(f) if f.is_finite() => {
+                let l = proc_macro2::Literal::f64_suffixed(f);
+                quote!(let #n: Scalar = #krate::__private::c(#l);)
+            }
+            // Coefficients are checked to fit `f64` before emission; should a derived constant
+            // still not fit, the generated code says so instead of the emitter panicking.
+            _ => quote!(let #n: Scalar = ::core::compile_error!(
+                "a constant of the derived equations is outside the range of `f64`; rescale the model's numbers"
+            );),
+        })
+        .collect()
+}
+
+/// `(a op b op …)`.
+fn join(parts: Vec<TokenStream>, op: TokenStream) -> TokenStream {
+    let mut it = parts.into_iter();
+    let first = it.next().unwrap_or_default();
+    let e = it.fold(first, |acc, p| quote!(#acc #op #p));
+    quote!((#e))
+}
+
+/// The local of lifted slot `i`.
+pub fn lifted_name(i: usize) -> Ident {
+    format_ident!("_pp{}", i)
 }
 
 /// The local name of a constant: `_k2` for 2, `_k1_2` for ½, `_km3` for −3. Every local the
 /// emitter introduces starts with `_`, a prefix the checker refuses for the model's own names.
-fn const_name(c: &Coeff) -> Ident {
+pub(super) fn const_name(c: &Coeff) -> Ident {
     let sign = if c.is_negative() { "m" } else { "" };
     let a = c.abs();
     if a.is_integer() {
@@ -56,7 +123,105 @@ impl<'n> Body<'n> {
             syms: BTreeSet::new(),
             consts: BTreeMap::new(),
             ops: OpCount::default(),
+            lifted: None,
+            param_only: HashMap::new(),
+            reads: BTreeSet::new(),
         }
+    }
+
+    /// An empty body of a prepared form: its parameter-only subexpressions are slots of
+    /// `lifted`, read from `self.prepared`, and its parameters are read from `self.model`.
+    pub fn prepared(names: &'n Names, lifted: &'n RefCell<Lifted>) -> Self {
+        Body {
+            lifted: Some(lifted),
+            ..Body::new(names)
+        }
+    }
+
+    /// Whether a node depends on parameters only (and is worth a slot: not a constant, not a
+    /// plain parameter).
+    fn is_param_only(&mut self, id: Id) -> bool {
+        if let Some(&v) = self.param_only.get(&id) {
+            return v;
+        }
+        let v = match self.g.node(id).clone() {
+            Node::Num(_) => true,
+            Node::Sym(s) => matches!(s, Sym::Param(_) | Sym::Derived(_)),
+            Node::Pow(b, _) => self.is_param_only(b),
+            Node::Mul(ch) | Node::Add(ch) => ch.iter().all(|&c| self.is_param_only(c)),
+        };
+        self.param_only.insert(id, v);
+        v
+    }
+
+    /// A node computed by `prepare()`: all parameter-only nodes but constants and plain
+    /// parameters (a reciprocal is one: its division moves to `prepare()`).
+    fn liftable(&mut self, id: Id) -> bool {
+        self.lifted.is_some()
+            && !matches!(self.g.node(id), Node::Num(_) | Node::Sym(Sym::Param(_)))
+            && self.is_param_only(id)
+    }
+
+    /// A parameter-only node written out in full (every subexpression in parentheses), in the
+    /// parameters and constants, for `prepare()`.
+    fn render_param(&self, id: Id, lifted: &mut Lifted) -> TokenStream {
+        match self.g.node(id).clone() {
+            Node::Num(c) => {
+                let n = const_name(&c);
+                lifted.consts.insert(c);
+                quote!(#n)
+            }
+            Node::Sym(Sym::Param(i)) => {
+                lifted.params.insert(i);
+                let n = self.names.rust(Sym::Param(i));
+                quote!(#n)
+            }
+            Node::Sym(Sym::Derived(i)) => match self.names.derived[i as usize] {
+                crate::check::Derived::Reciprocal(p) => {
+                    let one = Coeff::one();
+                    let k = const_name(&one);
+                    lifted.consts.insert(one);
+                    lifted.params.insert(p as u16);
+                    let p = self.names.rust(Sym::Param(p as u16));
+                    quote!((#k / #p))
+                }
+            },
+            Node::Sym(_) => unreachable!("a parameter-only node holds parameters only"),
+            Node::Pow(b, e) => {
+                let b = self.render_param(b, lifted);
+                join((0..e).map(|_| b.clone()).collect(), quote!(*))
+            }
+            Node::Mul(ch) => {
+                let fs: Vec<TokenStream> =
+                    ch.iter().map(|&c| self.render_param(c, lifted)).collect();
+                join(fs, quote!(*))
+            }
+            Node::Add(ch) => {
+                let ts: Vec<TokenStream> =
+                    ch.iter().map(|&c| self.render_param(c, lifted)).collect();
+                join(ts, quote!(+))
+            }
+        }
+    }
+
+    /// The local holding a lifted expression.
+    fn read_slot(&mut self, e: TokenStream) -> TokenStream {
+        let i = self
+            .lifted
+            .map(|l| l.borrow_mut().slot(e))
+            .unwrap_or_default();
+        self.reads.insert(i);
+        let n = lifted_name(i);
+        quote!(#n)
+    }
+
+    /// The local holding a lifted node.
+    fn lift(&mut self, id: Id) -> TokenStream {
+        let e = match self.lifted {
+            Some(l) => self.render_param(id, &mut l.borrow_mut()),
+            None => return TokenStream::new(),
+        };
+        self.read_slot(e)
     }
 
     /// `a * b`, counted.
@@ -175,6 +340,9 @@ impl<'n> Body<'n> {
         if let Some(n) = self.bound.get(&id) {
             return quote!(#n);
         }
+        if self.liftable(id) {
+            return self.lift(id);
+        }
         let node = self.g.node(id).clone();
         let e = match node {
             Node::Num(c) => return self.konst(&c),
@@ -235,10 +403,13 @@ impl<'n> Body<'n> {
 
     fn product_abs(&mut self, k: Option<Coeff>, rest: &[Id]) -> TokenStream {
         let mut parts: Vec<TokenStream> = Vec::new();
-        if let Some(k) = k {
-            parts.push(self.konst(&k));
+        let rest = self.lift_factors(k.as_ref(), rest, &mut parts);
+        if parts.is_empty() {
+            if let Some(k) = k {
+                parts.push(self.konst(&k));
+            }
         }
-        for &f in rest {
+        for &f in &rest {
             let e = self.expr(f);
             let e = if matches!(self.g.node(f), Node::Add(_)) && !self.bound.contains_key(&f) {
                 quote!((#e))
@@ -251,6 +422,41 @@ impl<'n> Body<'n> {
             return self.konst(&Coeff::one());
         }
         self.product_of(parts).unwrap_or_default()
+    }
+
+    /// In a prepared form, the coefficient and the parameter-only factors of a product, when
+    /// there are two or more of them, as one lifted factor (pushed onto `parts`); returns the
+    /// factors left.
+    fn lift_factors(
+        &mut self,
+        k: Option<&Coeff>,
+        rest: &[Id],
+        parts: &mut Vec<TokenStream>,
+    ) -> Vec<Id> {
+        let Some(l) = self.lifted else {
+            return rest.to_vec();
+        };
+        let (params, others): (Vec<Id>, Vec<Id>) =
+            rest.iter().partition(|&&f| self.is_param_only(f));
+        if params.len() + usize::from(k.is_some()) < 2 {
+            return rest.to_vec();
+        }
+        let e = {
+            let mut l = l.borrow_mut();
+            let mut fs: Vec<TokenStream> = Vec::new();
+            if let Some(k) = k {
+                let n = const_name(k);
+                l.consts.insert(k.clone());
+                fs.push(quote!(#n));
+            }
+            for &f in &params {
+                fs.push(self.render_param(f, &mut l));
+            }
+            join(fs, quote!(*))
+        };
+        let slot = self.read_slot(e);
+        parts.push(slot);
+        others
     }
 
     fn product(&mut self, ch: &[Id]) -> TokenStream {
@@ -327,7 +533,11 @@ impl<'n> Body<'n> {
             let src = match *s {
                 Sym::Param(i) => {
                     let f = format_ident!("{}", self.names.params[i as usize]);
-                    quote!(self.#f)
+                    if self.lifted.is_some() {
+                        quote!(self.model.#f)
+                    } else {
+                        quote!(self.#f)
+                    }
                 }
                 Sym::Derived(i) => match self.names.derived[i as usize] {
                     crate::check::Derived::Reciprocal(p) => {
@@ -355,18 +565,12 @@ impl<'n> Body<'n> {
             };
             pro.push(quote!(let #n = #src;));
         }
+        for &i in &self.reads {
+            let n = lifted_name(i);
+            pro.push(quote!(let #n = self.prepared[#i];));
+        }
         let lets = self.lets;
-        let consts = self.consts.iter().map(|(v, n)| match v.to_f64() {
-            Some(f) if f.is_finite() => {
-                let l = proc_macro2::Literal::f64_suffixed(f);
-                quote!(let #n: Scalar = #krate::__private::c(#l);)
-            }
-            // Coefficients are checked to fit `f64` before emission; should a derived constant
-            // still not fit, the generated code says so instead of the emitter panicking.
-            _ => quote!(let #n: Scalar = ::core::compile_error!(
-                "a constant of the derived equations is outside the range of `f64`; rescale the model's numbers"
-            );),
-        });
+        let consts = const_lets(krate, self.consts.iter());
         let code = quote! {
             #(#consts)*
             #(#pro)*

@@ -10,9 +10,13 @@ use quote::quote;
 
 /// `forward_dynamics`: the reduced system, its LDLᵀ solve, and the accelerations.
 pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    forward_in(ctx, Body::new(names), names, mech)
+}
+
+/// `forward_dynamics` emitted into a given (plain or prepared) body.
+pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mechanics) -> Method {
     let vq = vec_ty(ctx, ctx.nq);
     let vu = vec_ty(ctx, names.inputs.len());
-    let mut b = Body::new(names);
     let (sys, _) = bind_system(&mut b, mech, &[]);
     let ldl = Factorisation::new(&mut b, &sys.a);
     let w = ldl.solve(&mut b, &sys.c, ("y", "w"));

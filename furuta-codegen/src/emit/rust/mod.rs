@@ -10,6 +10,7 @@ pub mod body;
 mod forward;
 mod jacobians;
 pub mod methods;
+pub mod prepared;
 mod reduced;
 mod solve;
 

@@ -148,7 +148,8 @@ impl Cramer {
     }
 
     /// `x0 = (a11 r0 − a10 r1) / det`, `x1 = (a00 r1 − a10 r0) / det`, bound as `_<x>0`, `_<x>1`;
-    /// an entry of `rhs` used by both rows is bound first (as `_<y>i`) unless it is a name.
+    /// an entry of `rhs` is bound first (as `_<y>i`) unless it is a name, as it is a factor of
+    /// a product (and used by both rows).
     fn solve(
         &self,
         b: &mut Body,
@@ -160,7 +161,7 @@ impl Cramer {
             .enumerate()
             .map(|(i, r)| {
                 let r = r.clone()?;
-                if self.a10.is_none() || r.clone().into_iter().count() == 1 {
+                if r.clone().into_iter().count() == 1 {
                     return Some(r);
                 }
                 let nm = format_ident!("_{}{}", y_name, i);
