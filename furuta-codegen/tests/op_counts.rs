@@ -59,12 +59,30 @@ fn count(ts: TokenStream, acc: &mut OpCount) {
     }
 }
 
-/// The bodies of the inherent methods named in `names`, from the expansion.
-fn method_bodies(file: &syn::File) -> Vec<(String, TokenStream)> {
+/// The name of an impl's self type.
+fn self_name(imp: &syn::ItemImpl) -> String {
+    match &*imp.self_ty {
+        syn::Type::Path(p) => p
+            .path
+            .segments
+            .last()
+            .map(|s| s.ident.to_string())
+            .unwrap_or_default(),
+        _ => String::new(),
+    }
+}
+
+/// The bodies of the inherent methods of the types whose name ends with `suffix` (and does
+/// not end with `Prepared` unless `suffix` does), from the expansion.
+fn method_bodies(file: &syn::File, suffix: &str) -> Vec<(String, TokenStream)> {
     let mut out = Vec::new();
     for item in &file.items {
         if let syn::Item::Impl(imp) = item {
-            if imp.trait_.is_some() {
+            let ty = self_name(imp);
+            if imp.trait_.is_some()
+                || !ty.ends_with(suffix)
+                || (suffix.is_empty() && ty.ends_with("Prepared"))
+            {
                 continue;
             }
             for it in &imp.items {
@@ -88,7 +106,7 @@ fn published_counts_match_the_emitted_operators() {
     ] {
         let d = furuta_codegen::derive(model_input(file)).expect("the shipped models are valid");
         let parsed: syn::File = syn::parse2(d.tokens).expect("the expansion parses as Rust");
-        let bodies = method_bodies(&parsed);
+        let bodies = method_bodies(&parsed, "");
         assert!(!d.ops.is_empty());
         for (name, ops) in &d.ops {
             let body = bodies
@@ -99,7 +117,57 @@ fn published_counts_match_the_emitted_operators() {
             count(body.1.clone(), &mut seen);
             assert_eq!(*ops, seen, "{file}: {name}");
         }
+        // The prepared form's published count, against its body.
+        let prepared = method_bodies(&parsed, "Prepared");
+        let (_, body) = prepared
+            .iter()
+            .find(|(n, _)| n == "forward_dynamics")
+            .expect("a prepared forward_dynamics");
+        let mut seen = OpCount::default();
+        count(body.clone(), &mut seen);
+        assert_eq!(published_prepared(&parsed), seen, "{file}: prepared");
     }
+}
+
+/// The value of `PREPARED_FORWARD_OPS` in the expansion.
+fn published_prepared(file: &syn::File) -> OpCount {
+    for item in &file.items {
+        let syn::Item::Impl(imp) = item else { continue };
+        for it in &imp.items {
+            let syn::ImplItem::Const(c) = it else {
+                continue;
+            };
+            if c.ident != "PREPARED_FORWARD_OPS" {
+                continue;
+            }
+            let syn::Expr::Struct(e) = &c.expr else {
+                panic!("PREPARED_FORWARD_OPS is a struct literal")
+            };
+            let mut ops = OpCount::default();
+            for f in &e.fields {
+                let syn::Expr::Lit(syn::ExprLit {
+                    lit: syn::Lit::Int(v),
+                    ..
+                }) = &f.expr
+                else {
+                    panic!("an integer count")
+                };
+                let v: u32 = v.base10_parse().expect("a count");
+                let syn::Member::Named(n) = &f.member else {
+                    panic!("a named field")
+                };
+                match n.to_string().as_str() {
+                    "add" => ops.add = v,
+                    "mul" => ops.mul = v,
+                    "div" => ops.div = v,
+                    "sqrt" => ops.sqrt = v,
+                    other => panic!("unknown field {other}"),
+                }
+            }
+            return ops;
+        }
+    }
+    panic!("no PREPARED_FORWARD_OPS")
 }
 
 #[test]

@@ -174,12 +174,13 @@ pub fn items(ctx: &EmitCtx, names: &Names, mech: &Mechanics, t: &Target) -> Toke
     quote! {
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, PartialEq)]
+        #[allow(dead_code)]
         #vis struct #prepared<Scalar = f64> {
             model: #name<Scalar>,
             prepared: [Scalar; #k],
         }
 
-        #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
+        #[allow(dead_code, non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
         impl<Scalar: #na::RealField + Copy> #name<Scalar> {
             /// Operations of the prepared form's `forward_dynamics` (those of `prepare()`
             /// excluded); compare `OPS`.
@@ -197,7 +198,7 @@ pub fn items(ctx: &EmitCtx, names: &Names, mech: &Mechanics, t: &Target) -> Toke
             }
         }
 
-        #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
+        #[allow(dead_code, non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
         impl<Scalar: #na::RealField + Copy> #prepared<Scalar> {
             /// The model it was prepared from.
             #[must_use]
