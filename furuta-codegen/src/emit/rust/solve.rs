@@ -1,7 +1,7 @@
 //! The unrolled LDLᵀ factorisation of the reduced system and its substitutions, in a
 //! fill-reducing order, with structural zeros skipped.
 
-use super::body::Body;
+use super::body::{const_name, Body};
 use crate::symbolic::poly::Coeff;
 use num_traits::One;
 use proc_macro2::TokenStream;
@@ -174,10 +174,10 @@ impl Cramer {
         for (i, (diag, own, other)) in rows.into_iter().enumerate() {
             let mut terms = Vec::new();
             if let Some(r) = own {
-                terms.push((false, b.mul(diag, r)));
+                terms.push((false, times(b, diag, r)));
             }
             if let (Some(a10), Some(r)) = (&self.a10, other) {
-                terms.push((true, b.mul(a10, r)));
+                terms.push((true, times(b, a10, r)));
             }
             let grouped = terms.len() > 1;
             x.push(signed_sum(b, terms).map(|num| {
@@ -189,6 +189,15 @@ impl Cramer {
             }));
         }
         x
+    }
+}
+
+/// `a r`, or `a` when `r` is the constant one (a unit right-hand side).
+fn times(b: &mut Body, a: &TokenStream, r: &TokenStream) -> TokenStream {
+    if const_name(&Coeff::one()) == r.to_string() {
+        a.clone()
+    } else {
+        b.mul(a, r)
     }
 }
 
