@@ -311,7 +311,9 @@ fn model_impl(f: &Fallback) -> TokenStream {
             const OPS: &'static [(&'static str, #krate::OpCount)] = &[];
             fn parameter(&self, index: usize) -> ::core::option::Option<Scalar> #never
             fn set_parameter(&mut self, index: usize, value: Scalar) -> bool #never
-            fn mass_positions(&self, q: #q) -> ::std::vec::Vec<#na::Vector3<Scalar>> #never
+            #krate::__private::with_std! {
+                fn mass_positions(&self, q: #q) -> #krate::__private::Vec<#na::Vector3<Scalar>> #never
+            }
             #(#forwarded)*
         }
 

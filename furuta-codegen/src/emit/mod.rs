@@ -88,7 +88,7 @@ pub fn emit(
     mech: &Mechanics,
     text: &str,
     latex: &str,
-) -> (TokenStream, Vec<(String, rust::Ops)>) {
+) -> (TokenStream, Vec<(String, rust::OpCount)>) {
     let names = Names::new(m);
     let krate = &m.krate;
     let sh = Common {
@@ -108,12 +108,18 @@ pub fn emit(
             Some(o)
         })
         .collect();
-    let ctx = rust::Ctx {
+    let ctx = rust::EmitCtx {
         krate: m.krate.clone(),
         offsets,
         nq: sh.nq,
     };
     let methods = rust::methods(&ctx, &names, mech);
+    let target = rust::prepared::Target {
+        name: &m.name,
+        vis: &m.vis,
+        nu: sh.nu,
+    };
+    let prepared = rust::prepared::items(&ctx, &names, mech, &target);
     let inherent_impl = inherent(&sh, &methods);
     // The source users read names the runtime as `::furuta_core`, not the `$crate` it was
     // expanded with.
@@ -135,6 +141,8 @@ pub fn emit(
         #constants
         #inherent_impl
         #model
+
+        #prepared
     };
     let op_list = methods.iter().map(|x| (x.name.clone(), x.ops)).collect();
     (tokens, op_list)
