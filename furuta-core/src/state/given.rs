@@ -152,7 +152,8 @@ pub fn check_unit_within(what: &str, q: &[f64], links: &[Link], tol: f64) -> Res
     for link in links {
         let qi = link.of(q);
         let n = norm(qi);
-        if !((n - 1.0).abs() <= tol) {
+        let off = (n - 1.0).abs();
+        if off.is_nan() || off > tol {
             return Err(format!(
                 "{what} link {} ({}) = {} has length {n}, not 1 (off by {:.3e}, tolerance {tol:e})",
                 link.number,
@@ -284,7 +285,7 @@ pub fn initial_state<const NQ: usize>(
         let (qi, qdi) = (link.of(q), link.of(qd));
         let n = norm(qi);
         let off = (n - 1.0).abs();
-        if !(off <= PROJECTABLE) {
+        if off.is_nan() || off > PROJECTABLE {
             return Err(format!(
                 "{flag}q0: link {} ({}) = {} has length {n}, not 1; give a unit vector",
                 link.number,
@@ -302,7 +303,7 @@ pub fn initial_state<const NQ: usize>(
         }
         // Tangency relative to the link's speed, measured on the normalized link.
         let d = dot(qi, qdi) / n;
-        if !(d.abs() <= PROJECTABLE * norm(qdi).max(1.0)) {
+        if d.is_nan() || d.abs() > PROJECTABLE * norm(qdi).max(1.0) {
             return Err(format!(
                 "{flag}qdot0: link {} = {} is not tangent to q0 link {} = {} (their dot product is {d})",
                 link.number,

@@ -62,7 +62,7 @@ pub fn check_tangent(q: &[f64], v: &[f64]) -> Result<(), PointError> {
         return Err(PointError::NonFinite);
     }
     let dot = slice_dot(q, v);
-    if !(dot.abs() <= TANGENCY_TOLERANCE * slice_norm(v).max(1.0)) {
+    if dot.is_nan() || dot.abs() > TANGENCY_TOLERANCE * slice_norm(v).max(1.0) {
         return Err(PointError::NotTangent { dot });
     }
     Ok(())
