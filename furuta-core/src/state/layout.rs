@@ -83,7 +83,8 @@ pub(crate) struct LinkErrors {
 }
 
 /// [`project_ambient`] and the constraint errors before and after it, in one pass over the
-/// links (fixed-size link blocks, one square root and one division per link).
+/// links (fixed-size link blocks; per link one division and two square roots, the second for
+/// the error of the returned state).
 #[inline]
 pub(crate) fn project_measured<const NQ: usize>(
     manifolds: &[Manifold],
@@ -122,9 +123,8 @@ fn project_link<const N: usize, const NQ: usize>(
     }
     let d = ql.dot(&vl);
     vl.axpy(-d, &ql, 1.0);
-    // `| |q| − 1 | = | |q|² − 1 | / (|q| + 1)`, and `|q| + 1 = 2` to round-off after the
-    // renormalisation: no second square root.
-    after.norm = after.norm.max(0.5 * (ql.norm_squared() - 1.0).abs());
+    // Measured exactly as `norm_error` would measure the returned state.
+    after.norm = after.norm.max((ql.norm() - 1.0).abs());
     after.tangency = after.tangency.max(ql.dot(&vl).abs());
     q.fixed_rows_mut::<N>(o).copy_from(&ql);
     qd.fixed_rows_mut::<N>(o).copy_from(&vl);
