@@ -28,6 +28,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod control;
 pub mod integrate;
 pub mod model;
@@ -53,8 +54,8 @@ pub mod __private {
     /// Converts a constant of the generated code to the scalar type (free for `f64`).
     #[inline(always)]
     #[must_use]
-    pub fn c<T: nalgebra::RealField>(x: f64) -> T {
-        nalgebra::convert(x)
+    pub fn c<T: crate::batch::LaneField>(x: f64) -> T {
+        T::from_f64(x)
     }
 }
 

@@ -43,6 +43,47 @@ fn with_runtime_path(tokens: TokenStream, from: &TokenStream, to: &TokenStream) 
     out
 }
 
+/// The methods the batch functions of `furuta_core::batch` run on lanes.
+const BATCH_METHODS: [&str; 4] = [
+    "kinetic_energy",
+    "potential_energy",
+    "forward_dynamics",
+    "forward_dynamics_jacobians",
+];
+
+/// Above this many operations a batch method keeps a plain `#[inline]`: forcing such a body
+/// into every call site costs more build time than the batch path gains.
+const FORCE_INLINE_OPS: u32 = 2000;
+
+/// A method's tokens with its first `#[inline]` made `#[inline(always)]`.
+///
+/// The batch functions run a generated method inside functions compiled for AVX2 or AVX-512
+/// (`#[target_feature]`); the method's own code only gets those instructions when it is inlined
+/// there, which LLVM's cost model does not promise for a body of hundreds of lane operations.
+fn force_inline(tokens: &TokenStream) -> TokenStream {
+    use proc_macro2::{Delimiter, Group, TokenTree};
+    let mut out = Vec::new();
+    let mut done = false;
+    let mut it = tokens.clone().into_iter().peekable();
+    while let Some(t) = it.next() {
+        let is_inline = |g: &Group| {
+            g.delimiter() == Delimiter::Bracket && g.stream().to_string() == "inline"
+        };
+        match (&t, it.peek()) {
+            (TokenTree::Punct(p), Some(TokenTree::Group(g))) if !done && p.as_char() == '#' && is_inline(g) => {
+                let mut ng = Group::new(Delimiter::Bracket, quote!(inline(always)));
+                ng.set_span(g.span());
+                out.push(t.clone());
+                out.push(TokenTree::Group(ng));
+                it.next();
+                done = true;
+            }
+            _ => out.push(t),
+        }
+    }
+    out.into_iter().collect()
+}
+
 /// The pretty-printed source of a token stream (falls back to the raw tokens).
 pub fn pretty(tokens: &TokenStream) -> String {
     match syn::parse2::<syn::File>(tokens.clone()) {
@@ -103,11 +144,22 @@ pub fn emit(
     let na = quote!(#krate::__private::nalgebra);
     let attrs = &m.attrs;
 
-    let method_tokens: Vec<&TokenStream> = methods.iter().map(|x| &x.tokens).collect();
+    let forced: Vec<TokenStream> = methods
+        .iter()
+        .map(|x| {
+            let total = x.ops.add + x.ops.mul + x.ops.div + x.ops.sqrt;
+            if BATCH_METHODS.contains(&x.name.as_str()) && total <= FORCE_INLINE_OPS {
+                force_inline(&x.tokens)
+            } else {
+                x.tokens.clone()
+            }
+        })
+        .collect();
+    let method_tokens: Vec<&TokenStream> = forced.iter().collect();
     let inherent = |ms: &[&TokenStream], na: &TokenStream| {
         quote! {
             #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
-            impl<Scalar: #na::RealField + Copy> #name<Scalar> {
+            impl<Scalar: #krate::batch::LaneField> #name<Scalar> {
                 #(#ms)*
 
                 /// Total energy `T + U`.
@@ -205,6 +257,18 @@ pub fn emit(
          ({nq} ambient coordinates, {dof} degrees of freedom, {nu} inputs).\n\n```text\n{text}```\n"
     );
     let type_name = name.to_string();
+    // The parameters broadcast to lanes, for the batch functions.
+    let splat_fields: Vec<TokenStream> = if m.params.is_empty() {
+        vec![quote!(__scalar: ::core::marker::PhantomData)]
+    } else {
+        m.params
+            .iter()
+            .map(|p| {
+                let n = &p.name;
+                quote!(#n: <L as #krate::batch::LaneField>::from_f64(self.#n))
+            })
+            .collect()
+    };
     let op_list = methods.iter().map(|x| (x.name.clone(), x.ops)).collect();
 
     let tokens = quote! {
@@ -272,6 +336,30 @@ pub fn emit(
         }
 
         #inherent_impl
+
+        impl #krate::batch::BatchModel<#nq, #nu> for #name<f64> {
+            type Lanes<L: #krate::batch::LaneField> = #name<L>;
+            #[inline(always)]
+            fn splat<L: #krate::batch::LaneField>(&self) -> #name<L> {
+                #name { #(#splat_fields,)* }
+            }
+            #[inline(always)]
+            fn lanes_kinetic_energy<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>) -> L {
+                m.kinetic_energy(q, qd)
+            }
+            #[inline(always)]
+            fn lanes_potential_energy<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>) -> L {
+                m.potential_energy(q)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>, input: &#na::SVector<L, #nu>) -> #na::SVector<L, #nq> {
+                m.forward_dynamics(q, qd, input)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics_jacobians<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>, input: &#na::SVector<L, #nu>) -> #krate::Jacobians<L, #nq, #nu> {
+                m.forward_dynamics_jacobians(q, qd, input)
+            }
+        }
 
         impl<Scalar: #na::RealField + Copy> #krate::Model<#nq, #nu> for #name<Scalar> {
             type Scalar = Scalar;
