@@ -210,7 +210,11 @@ fn model<M: BatchModel<NQ, NU> + Default, const NQ: usize, const NU: usize>(roun
         for (path, f) in paths.iter().zip(fs.iter_mut()) {
             cs.push((path.name(), f.as_mut()));
         }
-        race(&format!("{name} forward_dynamics_jacobians"), rounds / 4 + 1, &mut cs);
+        race(
+            &format!("{name} forward_dynamics_jacobians"),
+            rounds / 4 + 1,
+            &mut cs,
+        );
     }
     for o in &jo {
         assert_eq!(*o.borrow(), js, "batch and scalar Jacobians differ");

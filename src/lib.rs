@@ -32,3 +32,7 @@ pub struct ReadmeDoctests;
 #[cfg(doctest)]
 #[doc = include_str!("../docs/models.md")]
 pub struct ModelsGuideDoctests;
+
+#[cfg(doctest)]
+#[doc = include_str!("../docs/batch.md")]
+pub struct BatchGuideDoctests;

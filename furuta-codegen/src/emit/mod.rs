@@ -66,11 +66,12 @@ fn force_inline(tokens: &TokenStream) -> TokenStream {
     let mut done = false;
     let mut it = tokens.clone().into_iter().peekable();
     while let Some(t) = it.next() {
-        let is_inline = |g: &Group| {
-            g.delimiter() == Delimiter::Bracket && g.stream().to_string() == "inline"
-        };
+        let is_inline =
+            |g: &Group| g.delimiter() == Delimiter::Bracket && g.stream().to_string() == "inline";
         match (&t, it.peek()) {
-            (TokenTree::Punct(p), Some(TokenTree::Group(g))) if !done && p.as_char() == '#' && is_inline(g) => {
+            (TokenTree::Punct(p), Some(TokenTree::Group(g)))
+                if !done && p.as_char() == '#' && is_inline(g) =>
+            {
                 let mut ng = Group::new(Delimiter::Bracket, quote!(inline(always)));
                 ng.set_span(g.span());
                 out.push(t.clone());

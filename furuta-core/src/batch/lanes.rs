@@ -3,6 +3,7 @@
 use core::fmt::Debug;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
+use nalgebra::SVector;
 use simba::scalar::SupersetOf;
 use simba::simd::SimdRealField;
 
@@ -58,6 +59,28 @@ pub trait Lanes: LaneField {
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
     /// The value of lane `k` (`k < LANES`).
     fn lane(self, k: usize) -> f64;
+
+    /// The vectors `xs[0..LANES]` transposed: component `i` of the result holds component `i`
+    /// of `xs[k]` in lane `k`.
+    #[inline(always)]
+    fn pack<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
+        let xs = &xs[..Self::LANES];
+        let mut a = [Self::from_f64(0.0); N];
+        for (i, x) in a.iter_mut().enumerate() {
+            *x = Self::from_fn(|k| xs[k][i]);
+        }
+        a
+    }
+
+    /// The inverse of [`pack`](Self::pack): lane `k` of `x` written to `out[k]`.
+    #[inline(always)]
+    fn unpack<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
+        for (k, o) in out[..Self::LANES].iter_mut().enumerate() {
+            for (o, x) in o.iter_mut().zip(x) {
+                *o = x.lane(k);
+            }
+        }
+    }
 }
 
 macro_rules! lane_type {

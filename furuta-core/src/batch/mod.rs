@@ -267,12 +267,7 @@ fn check(argument: &'static str, expected: usize, found: usize) -> Result<(), Ba
 /// `#[target_feature]` code.
 #[inline(always)]
 fn pack<L: Lanes, const N: usize>(xs: &[SVector<f64, N>], base: usize) -> SVector<L, N> {
-    let chunk = &xs[base..base + L::LANES];
-    let mut a = [L::from_f64(0.0); N];
-    for (i, x) in a.iter_mut().enumerate() {
-        *x = L::from_fn(|k| chunk[k].data.0[0][i]);
-    }
-    SVector::from_data(ArrayStorage([a]))
+    SVector::from_data(ArrayStorage([L::pack(&xs[base..base + L::LANES])]))
 }
 
 /// Writes lane `k` of a matrix of lanes into `out`.
@@ -312,13 +307,12 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
                 &pack(self.qd, base),
                 &pack(self.u, base),
             );
-            let out = &mut self.out[base..base + L::LANES];
-            for (k, o) in out.iter_mut().enumerate() {
-                unpack(&r, k, o);
-            }
+            L::unpack(&r.data.0[0], &mut self.out[base..base + L::LANES]);
         }
         for i in full..n {
-            self.out[i] = self.model.forward_dynamics(&self.q[i], &self.qd[i], &self.u[i]);
+            self.out[i] = self
+                .model
+                .forward_dynamics(&self.q[i], &self.qd[i], &self.u[i]);
         }
     }
 }

@@ -6,13 +6,16 @@
 //! `is_x86_feature_detected!`; there the intrinsics inline into single instructions.
 
 use core::arch::x86_64::{
-    __m256d, __m512d, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd,
-    _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_xor_pd, _mm512_add_pd,
-    _mm512_div_pd, _mm512_loadu_pd, _mm512_mul_pd, _mm512_set1_pd, _mm512_storeu_pd,
-    _mm512_sub_pd,
+    __m256d, __m512d, __m512i, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd,
+    _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_xor_pd, _mm512_add_pd, _mm512_div_pd,
+    _mm512_loadu_pd, _mm512_loadu_si512, _mm512_mask_blend_pd, _mm512_mul_pd,
+    _mm512_permutex2var_pd, _mm512_set1_pd, _mm512_storeu_pd, _mm512_sub_pd,
 };
 use core::fmt;
+use core::mem::size_of;
+
 use core::ops::{Add, Div, Mul, Neg, Sub};
+use nalgebra::SVector;
 
 use super::{LaneField, Lanes};
 
@@ -20,6 +23,7 @@ macro_rules! x86_lane {
     (
         $(#[$doc:meta])* $name:ident, $reg:ty, $n:literal,
         $set1:ident, $load:ident, $store:ident, $add:ident, $sub:ident, $mul:ident, $div:ident
+        $(; $($fast:tt)*)?
     ) => {
         $(#[$doc])*
         #[derive(Clone, Copy)]
@@ -72,6 +76,7 @@ macro_rules! x86_lane {
             fn lane(self, k: usize) -> f64 {
                 self.to_array()[k]
             }
+            $($($fast)*)?
         }
 
         x86_lane!(@op $name, Add, add, $add);
@@ -110,7 +115,28 @@ x86_lane!(
     /// Eight `f64` lanes in one AVX-512 register.
     Avx512x8, __m512d, 8,
     _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd,
-    _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd
+    _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd;
+    #[inline(always)]
+    fn pack<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
+        if size_of::<SVector<f64, N>>() == 8 * N {
+            Self::pack_fast(xs)
+        } else {
+            let xs = &xs[..8];
+            core::array::from_fn(|i| Self::from_fn(|k| xs[k][i]))
+        }
+    }
+    #[inline(always)]
+    fn unpack<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
+        if size_of::<SVector<f64, N>>() == 8 * N {
+            Self::unpack_fast(x, out);
+        } else {
+            for (k, o) in out[..8].iter_mut().enumerate() {
+                for (o, x) in o.iter_mut().zip(x) {
+                    *o = x.lane(k);
+                }
+            }
+        }
+    }
 );
 
 impl Avx2x4 {
@@ -129,5 +155,82 @@ impl Avx512x8 {
     fn negate(x: Self) -> Self {
         // SAFETY: as in `to_array`.
         Avx512x8(unsafe { _mm512_mul_pd(_mm512_set1_pd(-1.0), x.0) })
+    }
+}
+
+/// Lane `k` of 8 lanes from two registers `a`, `b` (`idx[k]` < 8: from `a`, else from `b`).
+#[inline(always)]
+fn idx(v: [i64; 8]) -> __m512i {
+    // SAFETY: as in `to_array`; `v` holds 64 bytes.
+    unsafe { _mm512_loadu_si512(v.as_ptr().cast()) }
+}
+
+/// Element `e` of a block of registers `regs` (8 doubles each), gathered into lane `k` for the
+/// `(k, e)` of `wanted`, by one two-source permutation per pair of registers and a blend.
+#[inline(always)]
+fn gather(regs: &[__m512d], wanted: [usize; 8]) -> __m512d {
+    let mut acc = regs[wanted[0] / 8];
+    let (lo, hi) = (
+        wanted.iter().min().copied().unwrap_or(0) / 8,
+        wanted.iter().max().copied().unwrap_or(0) / 8,
+    );
+    let mut r = lo;
+    while r <= hi {
+        let mut index = [0i64; 8];
+        let mut mask = 0u8;
+        for (k, &e) in wanted.iter().enumerate() {
+            if e / 8 == r || e / 8 == r + 1 {
+                index[k] = (e - 8 * r) as i64;
+                mask |= 1 << k;
+            }
+        }
+        if mask != 0 {
+            let b = regs[(r + 1).min(hi)];
+            // SAFETY: as in `to_array`.
+            let p = unsafe { _mm512_permutex2var_pd(regs[r], idx(index), b) };
+            acc = if r == lo || mask == 0xff {
+                p
+            } else {
+                // SAFETY: as in `to_array`.
+                unsafe { _mm512_mask_blend_pd(mask, acc, p) }
+            };
+        }
+        r += 2;
+    }
+    acc
+}
+
+impl Avx512x8 {
+    /// [`Lanes::pack`] by whole-register loads and permutations (the vectors are contiguous).
+    #[inline(always)]
+    fn pack_fast<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
+        let xs = &xs[..8];
+        let base: *const f64 = xs.as_ptr().cast();
+        // SAFETY: `SVector<f64, N>` is `[f64; N]` (`repr(C)` over a transparent array, checked
+        // by the caller's size test), so `xs` is 8 N contiguous doubles; as in `to_array`.
+        let regs: [__m512d; N] =
+            core::array::from_fn(|r| unsafe { _mm512_loadu_pd(base.add(8 * r)) });
+        core::array::from_fn(|i| Avx512x8(gather(&regs, core::array::from_fn(|k| i + N * k))))
+    }
+
+    /// [`Lanes::unpack`] by permutations and whole-register stores.
+    #[inline(always)]
+    fn unpack_fast<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
+        let out = &mut out[..8];
+        let base: *mut f64 = out.as_mut_ptr().cast();
+        let regs: [__m512d; N] = core::array::from_fn(|i| x[i].0);
+        for r in 0..N {
+            // Element `8 r + j` of the output block is component `(8 r + j) % N` of state
+            // `(8 r + j) / N`: lane `(8 r + j) / N` of register `(8 r + j) % N`.
+            let v = gather(
+                &regs,
+                core::array::from_fn(|j| {
+                    let e = 8 * r + j;
+                    (e % N) * 8 + e / N
+                }),
+            );
+            // SAFETY: as in `pack_fast`.
+            unsafe { _mm512_storeu_pd(base.add(8 * r), v) };
+        }
     }
 }
