@@ -60,6 +60,14 @@ pub trait Lanes: LaneField {
     /// The value of lane `k` (`k < LANES`).
     fn lane(self, k: usize) -> f64;
 
+    /// Writes lane `k` to `out[k]` for every lane.
+    #[inline(always)]
+    fn store(self, out: &mut [f64]) {
+        for (k, o) in out[..Self::LANES].iter_mut().enumerate() {
+            *o = self.lane(k);
+        }
+    }
+
     /// The vectors `xs[0..LANES]` transposed: component `i` of the result holds component `i`
     /// of `xs[k]` in lane `k`.
     #[inline(always)]

@@ -370,10 +370,7 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job for EnergiesOf
                 _ => pack(job.qd, base),
             };
             let e = job.lanes::<L, NU>(&m, &q, &qd);
-            let out = &mut job.out[base..base + L::LANES];
-            for (k, o) in out.iter_mut().enumerate() {
-                *o = e.lane(k);
-            }
+            e.store(&mut job.out[base..base + L::LANES]);
         }
         for i in full..n {
             job.out[i] = match job.which {

@@ -76,6 +76,12 @@ macro_rules! x86_lane {
             fn lane(self, k: usize) -> f64 {
                 self.to_array()[k]
             }
+            #[inline(always)]
+            fn store(self, out: &mut [f64]) {
+                let out = &mut out[..$n];
+                // SAFETY: as in `to_array`; `out` holds `$n` doubles.
+                unsafe { $store(out.as_mut_ptr(), self.0) };
+            }
             $($($fast)*)?
         }
 
@@ -118,16 +124,20 @@ x86_lane!(
     _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd;
     #[inline(always)]
     fn pack<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
-        if size_of::<SVector<f64, N>>() == 8 * N {
+        if N <= MAX_N && size_of::<SVector<f64, N>>() == 8 * N {
             Self::pack_fast(xs)
         } else {
             let xs = &xs[..8];
-            core::array::from_fn(|i| Self::from_fn(|k| xs[k][i]))
+            let mut a = [Self::from_f64(0.0); N];
+            for (i, x) in a.iter_mut().enumerate() {
+                *x = Self::from_fn(|k| xs[k][i]);
+            }
+            a
         }
     }
     #[inline(always)]
     fn unpack<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
-        if size_of::<SVector<f64, N>>() == 8 * N {
+        if N <= MAX_N && size_of::<SVector<f64, N>>() == 8 * N {
             Self::unpack_fast(x, out);
         } else {
             for (k, o) in out[..8].iter_mut().enumerate() {
@@ -158,44 +168,137 @@ impl Avx512x8 {
     }
 }
 
-/// Lane `k` of 8 lanes from two registers `a`, `b` (`idx[k]` < 8: from `a`, else from `b`).
-#[inline(always)]
-fn idx(v: [i64; 8]) -> __m512i {
-    // SAFETY: as in `to_array`; `v` holds 64 bytes.
-    unsafe { _mm512_loadu_si512(v.as_ptr().cast()) }
+/// One two-source permutation of a transposition: registers `reg` and `reg + 1` (or `reg`
+/// twice at the end), permuted by `idx`, blended into the lanes of `mask`.
+#[derive(Clone, Copy)]
+struct Step {
+    reg: usize,
+    next: usize,
+    mask: u8,
+    idx: [i64; 8],
 }
 
-/// Element `e` of a block of registers `regs` (8 doubles each), gathered into lane `k` for the
-/// `(k, e)` of `wanted`, by one two-source permutation per pair of registers and a blend.
-#[inline(always)]
-fn gather(regs: &[__m512d], wanted: [usize; 8]) -> __m512d {
-    let mut acc = regs[wanted[0] / 8];
-    let (lo, hi) = (
-        wanted.iter().min().copied().unwrap_or(0) / 8,
-        wanted.iter().max().copied().unwrap_or(0) / 8,
-    );
-    let mut r = lo;
-    while r <= hi {
-        let mut index = [0i64; 8];
-        let mut mask = 0u8;
-        for (k, &e) in wanted.iter().enumerate() {
-            if e / 8 == r || e / 8 == r + 1 {
-                index[k] = (e - 8 * r) as i64;
-                mask |= 1 << k;
-            }
+/// The most steps one output register needs; transpositions of more than
+/// `2 (MAX_STEPS − 1)` registers take the element-wise path.
+const MAX_STEPS: usize = 7;
+
+/// Largest vector length transposed by permutations.
+const MAX_N: usize = 2 * (MAX_STEPS - 1);
+
+/// The steps that gather flat element `wanted[k]` of a block of `n` registers into lane `k`.
+const fn steps(wanted: [usize; 8], n: usize) -> [Step; MAX_STEPS] {
+    let mut out = [Step {
+        reg: 0,
+        next: 0,
+        mask: 0,
+        idx: [0; 8],
+    }; MAX_STEPS];
+    let (mut lo, mut hi) = (usize::MAX, 0);
+    let mut k = 0;
+    while k < 8 {
+        let r = wanted[k] / 8;
+        if r < lo {
+            lo = r;
         }
-        if mask != 0 {
-            let b = regs[(r + 1).min(hi)];
-            // SAFETY: as in `to_array`.
-            let p = unsafe { _mm512_permutex2var_pd(regs[r], idx(index), b) };
-            acc = if r == lo || mask == 0xff {
-                p
-            } else {
-                // SAFETY: as in `to_array`.
-                unsafe { _mm512_mask_blend_pd(mask, acc, p) }
-            };
+        if r > hi {
+            hi = r;
+        }
+        k += 1;
+    }
+    let mut r = lo;
+    let mut s = 0;
+    while r <= hi && s < MAX_STEPS {
+        let mut step = Step {
+            reg: r,
+            next: if r + 1 < n { r + 1 } else { r },
+            mask: 0,
+            idx: [0; 8],
+        };
+        let mut k = 0;
+        while k < 8 {
+            let e = wanted[k];
+            if e / 8 == r || e / 8 == r + 1 {
+                step.idx[k] = (e - 8 * r) as i64;
+                step.mask |= 1 << k;
+            }
+            k += 1;
+        }
+        if step.mask != 0 {
+            out[s] = step;
+            s += 1;
         }
         r += 2;
+    }
+    out
+}
+
+/// The transposition tables of vectors of `N` components, computed at compile time.
+struct Plan<const N: usize>;
+
+impl<const N: usize> Plan<N> {
+    /// Component `i` of the packed lanes: element `i + N k` of the block of 8 states.
+    const PACK: [[Step; MAX_STEPS]; N] = {
+        let mut out = [[Step {
+            reg: 0,
+            next: 0,
+            mask: 0,
+            idx: [0; 8],
+        }; MAX_STEPS]; N];
+        let mut i = 0;
+        while i < N {
+            let mut wanted = [0; 8];
+            let mut k = 0;
+            while k < 8 {
+                wanted[k] = i + N * k;
+                k += 1;
+            }
+            out[i] = steps(wanted, N);
+            i += 1;
+        }
+        out
+    };
+    /// Register `r` of the unpacked block: element `8 r + j` is component `(8 r + j) % N` of
+    /// state `(8 r + j) / N`, lane `(8 r + j) / N` of packed register `(8 r + j) % N`.
+    const UNPACK: [[Step; MAX_STEPS]; N] = {
+        let mut out = [[Step {
+            reg: 0,
+            next: 0,
+            mask: 0,
+            idx: [0; 8],
+        }; MAX_STEPS]; N];
+        let mut r = 0;
+        while r < N {
+            let mut wanted = [0; 8];
+            let mut j = 0;
+            while j < 8 {
+                let e = 8 * r + j;
+                wanted[j] = (e % N) * 8 + e / N;
+                j += 1;
+            }
+            out[r] = steps(wanted, N);
+            r += 1;
+        }
+        out
+    };
+}
+
+/// Runs the steps of one output register over `regs`.
+#[inline(always)]
+fn gather(regs: &[__m512d], steps: &[Step; MAX_STEPS]) -> __m512d {
+    let run = |s: &Step| {
+        // SAFETY: as in `to_array`; `idx` holds 64 bytes.
+        unsafe {
+            let idx: __m512i = _mm512_loadu_si512(s.idx.as_ptr().cast());
+            _mm512_permutex2var_pd(regs[s.reg], idx, regs[s.next])
+        }
+    };
+    let mut acc = run(&steps[0]);
+    for s in &steps[1..] {
+        if s.mask == 0 {
+            break;
+        }
+        // SAFETY: as in `to_array`.
+        acc = unsafe { _mm512_mask_blend_pd(s.mask, acc, run(s)) };
     }
     acc
 }
@@ -206,11 +309,19 @@ impl Avx512x8 {
     fn pack_fast<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
         let xs = &xs[..8];
         let base: *const f64 = xs.as_ptr().cast();
-        // SAFETY: `SVector<f64, N>` is `[f64; N]` (`repr(C)` over a transparent array, checked
-        // by the caller's size test), so `xs` is 8 N contiguous doubles; as in `to_array`.
-        let regs: [__m512d; N] =
-            core::array::from_fn(|r| unsafe { _mm512_loadu_pd(base.add(8 * r)) });
-        core::array::from_fn(|i| Avx512x8(gather(&regs, core::array::from_fn(|k| i + N * k))))
+        // SAFETY: as in `to_array`.
+        let mut regs = [unsafe { _mm512_set1_pd(0.0) }; N];
+        for (r, x) in regs.iter_mut().enumerate() {
+            // SAFETY: `SVector<f64, N>` is `[f64; N]` (`repr(C)` over a transparent array,
+            // checked by the caller's size test), so `xs` is 8 N contiguous doubles; as in
+            // `to_array`.
+            *x = unsafe { _mm512_loadu_pd(base.add(8 * r)) };
+        }
+        let mut out = [Avx512x8::from_f64(0.0); N];
+        for (o, steps) in out.iter_mut().zip(&Plan::<N>::PACK) {
+            *o = Avx512x8(gather(&regs, steps));
+        }
+        out
     }
 
     /// [`Lanes::unpack`] by permutations and whole-register stores.
@@ -218,17 +329,13 @@ impl Avx512x8 {
     fn unpack_fast<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
         let out = &mut out[..8];
         let base: *mut f64 = out.as_mut_ptr().cast();
-        let regs: [__m512d; N] = core::array::from_fn(|i| x[i].0);
-        for r in 0..N {
-            // Element `8 r + j` of the output block is component `(8 r + j) % N` of state
-            // `(8 r + j) / N`: lane `(8 r + j) / N` of register `(8 r + j) % N`.
-            let v = gather(
-                &regs,
-                core::array::from_fn(|j| {
-                    let e = 8 * r + j;
-                    (e % N) * 8 + e / N
-                }),
-            );
+        // SAFETY: as in `to_array`.
+        let mut regs = [unsafe { _mm512_set1_pd(0.0) }; N];
+        for (r, x) in regs.iter_mut().zip(x) {
+            *r = x.0;
+        }
+        for (r, steps) in Plan::<N>::UNPACK.iter().enumerate() {
+            let v = gather(&regs, steps);
             // SAFETY: as in `pack_fast`.
             unsafe { _mm512_storeu_pd(base.add(8 * r), v) };
         }
