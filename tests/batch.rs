@@ -13,14 +13,17 @@ use furuta::{Manifold, Model};
 /// remainder.
 const LENGTHS: [usize; 9] = [0, 1, 3, 4, 7, 8, 9, 13, 37];
 
-fn states<M: Model<NQ, NU>, const NQ: usize, const NU: usize>(
-    rng: &mut Rng,
-    n: usize,
-) -> (
+/// Configurations, velocities and inputs.
+type States<const NQ: usize, const NU: usize> = (
     Vec<SVector<f64, NQ>>,
     Vec<SVector<f64, NQ>>,
     Vec<SVector<f64, NU>>,
-) {
+);
+
+fn states<M: Model<NQ, NU>, const NQ: usize, const NU: usize>(
+    rng: &mut Rng,
+    n: usize,
+) -> States<NQ, NU> {
     let mut out = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..n {
         let mut q = SVector::<f64, NQ>::zeros();

@@ -142,6 +142,7 @@ macro_rules! lane_type {
         impl $tr for $name {
             type Output = Self;
             #[inline(always)]
+            #[allow(clippy::assign_op_pattern)] // `$op` is a binary operator token.
             fn $f(self, o: Self) -> Self {
                 let mut r = self.0;
                 for k in 0..$n {
