@@ -4,7 +4,7 @@
 //! pack them into lane types (4 or 8 states side by side in vector registers), run
 //! the model's generated, branchless code once per pack, and unpack the results; the last
 //! `len % LANES` states go through the ordinary scalar call. The code path is chosen at run
-//! time from what the CPU has ([`Path::detect`]): AVX-512F with 8 lanes, AVX2 and FMA with 4,
+//! time from what the CPU has ([`Path::detect`]): AVX2 and FMA with 4 lanes, AVX-512F with 8,
 //! or the baseline of the target (SSE2 on x86-64) with 4 — nobody needs `-C target-cpu`.
 //!
 //! Every lane computes exactly what the scalar method computes, operation by operation (no
@@ -166,10 +166,18 @@ impl Path {
     /// Every path, widest first.
     pub const ALL: [Path; 3] = [Path::Avx512, Path::Avx2, Path::Baseline];
 
-    /// The widest path this CPU supports (the one the batch functions take).
+    /// The order [`detect`](Self::detect) tries the paths in: AVX2 before AVX-512, because on
+    /// the Xeon measured (`BENCHMARKS.md`, *Batches on SIMD lanes*) the 4-lane path ran the
+    /// forward dynamics and the Jacobians faster than the 8-lane one, whose transposes and
+    /// register pressure cost more than its width gains. `*_on(Path::Avx512, …)` still
+    /// reaches it.
+    pub const PREFERENCE: [Path; 3] = [Path::Avx2, Path::Avx512, Path::Baseline];
+
+    /// The first path of [`PREFERENCE`](Self::PREFERENCE) this CPU supports: the one the
+    /// batch functions take.
     #[must_use]
     pub fn detect() -> Path {
-        Path::ALL
+        Path::PREFERENCE
             .into_iter()
             .find(|p| p.is_supported())
             .unwrap_or(Path::Baseline)
@@ -424,8 +432,8 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
     }
 }
 
-/// `out[i] = model.forward_dynamics(&q[i], &qd[i], &u[i])` for every `i`, on the widest SIMD
-/// path of this CPU.
+/// `out[i] = model.forward_dynamics(&q[i], &qd[i], &u[i])` for every `i`, on the SIMD path
+/// [`Path::detect`] picks.
 ///
 /// # Errors
 /// [`BatchError::LengthMismatch`] when `qd`, `u` or `out` is not as long as `q` (nothing is
@@ -469,7 +477,7 @@ pub fn forward_dynamics_on<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usi
 }
 
 /// `out[i] = model.forward_dynamics_jacobians(&q[i], &qd[i], &u[i])` for every `i` (the
-/// accelerations with their exact Jacobians), on the widest SIMD path of this CPU.
+/// accelerations with their exact Jacobians), on the SIMD path [`Path::detect`] picks.
 ///
 /// # Errors
 /// [`BatchError::LengthMismatch`] when `qd`, `u` or `out` is not as long as `q`.
@@ -537,7 +545,7 @@ fn energies_on<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize>(
     )
 }
 
-/// `out[i] = model.energy(&q[i], &qd[i])` (`T + U`) for every `i`, on the widest SIMD path.
+/// `out[i] = model.energy(&q[i], &qd[i])` (`T + U`) for every `i`, on the SIMD path [`Path::detect`] picks.
 ///
 /// # Errors
 /// [`BatchError::LengthMismatch`] when `qd` or `out` is not as long as `q`.
@@ -564,7 +572,7 @@ pub fn energy_on<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize>(
     energies_on(path, Energy::Total, model, q, qd, out)
 }
 
-/// `out[i] = model.kinetic_energy(&q[i], &qd[i])` for every `i`, on the widest SIMD path.
+/// `out[i] = model.kinetic_energy(&q[i], &qd[i])` for every `i`, on the SIMD path [`Path::detect`] picks.
 ///
 /// # Errors
 /// [`BatchError::LengthMismatch`] when `qd` or `out` is not as long as `q`.
@@ -591,7 +599,7 @@ pub fn kinetic_energy_on<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize
     energies_on(path, Energy::Kinetic, model, q, qd, out)
 }
 
-/// `out[i] = model.potential_energy(&q[i])` for every `i`, on the widest SIMD path.
+/// `out[i] = model.potential_energy(&q[i])` for every `i`, on the SIMD path [`Path::detect`] picks.
 ///
 /// # Errors
 /// [`BatchError::LengthMismatch`] when `out` is not as long as `q`.
