@@ -117,7 +117,7 @@ pub fn emit(
     mech: &Mechanics,
     text: &str,
     latex: &str,
-) -> (TokenStream, Vec<(String, rust::Ops)>) {
+) -> (TokenStream, Vec<(String, rust::OpCount)>) {
     let names = Names::new(m);
     let nq: usize = mech.links.iter().map(|l| l.q.len()).sum();
     let nu = m.torques.len() + m.motors.len();
@@ -132,12 +132,18 @@ pub fn emit(
         })
         .collect();
 
-    let ctx = rust::Ctx {
+    let ctx = rust::EmitCtx {
         krate: m.krate.clone(),
         offsets,
         nq,
     };
     let methods = rust::methods(&ctx, &names, mech);
+    let target = rust::prepared::Target {
+        name: &m.name,
+        vis: &m.vis,
+        nu,
+    };
+    let prepared = rust::prepared::items(&ctx, &names, mech, &target);
 
     let name = &m.name;
     let vis = &m.vis;
@@ -458,6 +464,8 @@ pub fn emit(
                 Self::forward_dynamics_jacobians(self, q, qd, input)
             }
         }
+
+        #prepared
     };
     (tokens, op_list)
 }
