@@ -39,6 +39,7 @@
 
 #[cfg(feature = "std")]
 pub mod analysis;
+pub mod batch;
 #[cfg(feature = "std")]
 pub mod control;
 #[cfg(feature = "std")]
@@ -86,8 +87,8 @@ pub mod __private {
     /// Converts a constant of the generated code to the scalar type (free for `f64`).
     #[inline(always)]
     #[must_use]
-    pub fn c<T: nalgebra::RealField>(x: f64) -> T {
-        nalgebra::convert(x)
+    pub fn c<T: crate::batch::LaneField>(x: f64) -> T {
+        T::from_f64(x)
     }
 }
 

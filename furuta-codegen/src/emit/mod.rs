@@ -45,6 +45,48 @@ fn with_runtime_path(tokens: TokenStream, from: &TokenStream, to: &TokenStream) 
     out
 }
 
+/// The methods the batch functions of `furuta_core::batch` run on lanes.
+const BATCH_METHODS: [&str; 4] = [
+    "kinetic_energy",
+    "potential_energy",
+    "forward_dynamics",
+    "forward_dynamics_jacobians",
+];
+
+/// Above this many operations a batch method keeps a plain `#[inline]`: forcing such a body
+/// into every call site costs more build time than the batch path gains.
+const FORCE_INLINE_OPS: u32 = 2000;
+
+/// A method's tokens with its first `#[inline]` made `#[inline(always)]`.
+///
+/// The batch functions run a generated method inside functions compiled for AVX2 or AVX-512
+/// (`#[target_feature]`); the method's own code only gets those instructions when it is inlined
+/// there, which LLVM's cost model does not promise for a body of hundreds of lane operations.
+fn force_inline(tokens: &TokenStream) -> TokenStream {
+    use proc_macro2::{Delimiter, Group, TokenTree};
+    let mut out = Vec::new();
+    let mut done = false;
+    let mut it = tokens.clone().into_iter().peekable();
+    while let Some(t) = it.next() {
+        let is_inline =
+            |g: &Group| g.delimiter() == Delimiter::Bracket && g.stream().to_string() == "inline";
+        match (&t, it.peek()) {
+            (TokenTree::Punct(p), Some(TokenTree::Group(g)))
+                if !done && p.as_char() == '#' && is_inline(g) =>
+            {
+                let mut ng = Group::new(Delimiter::Bracket, quote!(inline(always)));
+                ng.set_span(g.span());
+                out.push(t.clone());
+                out.push(TokenTree::Group(ng));
+                it.next();
+                done = true;
+            }
+            _ => out.push(t),
+        }
+    }
+    out.into_iter().collect()
+}
+
 /// The pretty-printed source of a token stream (falls back to the raw tokens).
 pub fn pretty(tokens: &TokenStream) -> String {
     match syn::parse2::<syn::File>(tokens.clone()) {
@@ -136,10 +178,12 @@ pub fn emit(
     };
     let constants = constants(&sh, mech, &names, &methods, &forms);
     let model = model_impl(&sh);
+    let batch = batch_impl(&sh);
     let tokens = quote! {
         #definition
         #constants
         #inherent_impl
+        #batch
         #model
 
         #prepared
@@ -150,11 +194,19 @@ pub fn emit(
 
 /// The generated methods, `energy` and `lagrangian`: the source shown as `GENERATED_RUST`.
 fn inherent(sh: &Common, methods: &[rust::Method]) -> TokenStream {
-    let (name, na, nq) = (&sh.m.name, &sh.na, sh.nq);
-    let ms = methods.iter().map(|x| &x.tokens);
+    let (name, na, nq, krate) = (&sh.m.name, &sh.na, sh.nq, sh.krate);
+    // The batch functions run these inside `#[target_feature]` functions: see [`force_inline`].
+    let ms = methods.iter().map(|x| {
+        let total = x.ops.add + x.ops.mul + x.ops.div + x.ops.sqrt;
+        if BATCH_METHODS.contains(&x.name.as_str()) && total <= FORCE_INLINE_OPS {
+            force_inline(&x.tokens)
+        } else {
+            x.tokens.clone()
+        }
+    });
     quote! {
         #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
-        impl<Scalar: #na::RealField + Copy> #name<Scalar> {
+        impl<Scalar: #krate::batch::LaneField> #name<Scalar> {
             #(#ms)*
 
             /// Total energy `T + U`.
@@ -169,6 +221,49 @@ fn inherent(sh: &Common, methods: &[rust::Method]) -> TokenStream {
             #[must_use]
             pub fn lagrangian(&self, q: &#na::SVector<Scalar, #nq>, qd: &#na::SVector<Scalar, #nq>) -> Scalar {
                 self.kinetic_energy(q, qd) - self.potential_energy(q)
+            }
+        }
+    }
+}
+
+/// `BatchModel` for the `f64` model: the parameters broadcast to lanes and the lane methods the
+/// batch functions of `furuta_core::batch` call.
+fn batch_impl(sh: &Common) -> TokenStream {
+    let Common { m, krate, na, nq, nu, .. } = sh;
+    let name = &m.name;
+    let splat_fields: Vec<TokenStream> = if m.params.is_empty() {
+        vec![quote!(__scalar: ::core::marker::PhantomData)]
+    } else {
+        m.params
+            .iter()
+            .map(|p| {
+                let n = &p.name;
+                quote!(#n: <L as #krate::batch::LaneField>::from_f64(self.#n))
+            })
+            .collect()
+    };
+    quote! {
+        impl #krate::batch::BatchModel<#nq, #nu> for #name<f64> {
+            type Lanes<L: #krate::batch::LaneField> = #name<L>;
+            #[inline(always)]
+            fn splat<L: #krate::batch::LaneField>(&self) -> #name<L> {
+                #name { #(#splat_fields,)* }
+            }
+            #[inline(always)]
+            fn lanes_kinetic_energy<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>) -> L {
+                m.kinetic_energy(q, qd)
+            }
+            #[inline(always)]
+            fn lanes_potential_energy<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>) -> L {
+                m.potential_energy(q)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>, input: &#na::SVector<L, #nu>) -> #na::SVector<L, #nq> {
+                m.forward_dynamics(q, qd, input)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics_jacobians<L: #krate::batch::LaneField>(m: &#name<L>, q: &#na::SVector<L, #nq>, qd: &#na::SVector<L, #nq>, input: &#na::SVector<L, #nu>) -> #krate::Jacobians<L, #nq, #nu> {
+                m.forward_dynamics_jacobians(q, qd, input)
             }
         }
     }
