@@ -10,6 +10,8 @@
 //! 4. [`mechanics`]: energies, mass blocks, F terms, equations, reduced forward-dynamics system;
 //! 5. [`emit`]: straight-line Rust, text and LaTeX.
 //!
+//! [`interpret`] evaluates a derived model's functions for `f64` inputs without compiling them.
+//!
 //! ```
 //! let input: proc_macro2::TokenStream = r#"::furuta_core;
 //!     /// A spherical pendulum.
@@ -30,6 +32,7 @@ pub mod check;
 pub mod emit;
 pub mod errors;
 pub mod expand;
+pub mod interpret;
 pub mod mechanics;
 pub mod parse;
 pub mod symbolic;

@@ -1,0 +1,170 @@
+//! The LDLᵀ factorisation and solve of the reduced system `A w = c`, step for step as the emitter
+//! unrolls them: the same fill-reducing elimination order, the same structural zeros skipped,
+//! the same operations in the same order.
+
+use std::collections::BTreeSet;
+
+/// The structure of `A`: which entries of its lower triangle are nonzero polynomials, and the
+/// elimination order chosen from them.
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    /// `nonzero[i][j]` for `j ≤ i`.
+    nonzero: Vec<Vec<bool>>,
+    /// The elimination order (a permutation of `0..n`).
+    order: Vec<usize>,
+}
+
+impl Pattern {
+    /// The pattern of a symmetric matrix from its lower triangle's structural nonzeros.
+    pub fn new(nonzero: Vec<Vec<bool>>) -> Pattern {
+        let order = elimination_order(&nonzero);
+        Pattern { nonzero, order }
+    }
+
+    /// Size of the system.
+    pub fn len(&self) -> usize {
+        self.nonzero.len()
+    }
+
+    /// The elimination order.
+    pub fn order(&self) -> &[usize] {
+        &self.order
+    }
+
+    /// Factorises `P A Pᵀ = L D Lᵀ`; `a[i][j]` (`j ≤ i`) holds the lower triangle, structural
+    /// zeros being `None`.
+    pub fn factorise(&self, a: &[Vec<Option<f64>>]) -> Ldl {
+        let n = self.len();
+        let order = &self.order;
+        let at = |i: usize, j: usize| a[order[i].max(order[j])][order[i].min(order[j])];
+        let mut l: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
+        let mut e: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
+        let mut inv_d = Vec::with_capacity(n);
+        for j in 0..n {
+            let subs: Vec<f64> = (0..j)
+                .filter_map(|k| Some(l[j][k]? * e[j][k]?))
+                .collect();
+            let dj = sum_into(at(j, j), &subs).unwrap_or(0.0);
+            inv_d.push(1.0 / dj);
+            for i in j + 1..n {
+                let subs: Vec<f64> = (0..j)
+                    .filter_map(|k| Some(l[i][k]? * e[j][k]?))
+                    .collect();
+                if let Some(eij) = sum_into(at(i, j), &subs) {
+                    l[i][j] = Some(eij * inv_d[j]);
+                    e[i][j] = Some(eij);
+                }
+            }
+        }
+        Ldl {
+            order: order.clone(),
+            l,
+            inv_d,
+        }
+    }
+}
+
+/// `base − s₁ − s₂ − …` (or `−s₁ − …` without a base); `None` when there is nothing.
+fn sum_into(base: Option<f64>, subs: &[f64]) -> Option<f64> {
+    let mut acc = base;
+    for &s in subs {
+        acc = Some(match acc {
+            Some(a) => a - s,
+            None => -s,
+        });
+    }
+    acc
+}
+
+/// Greedy minimum degree on the graph of the nonzeros, ties broken by the lower index (the
+/// emitter's order, so that a dense matrix keeps its natural order).
+fn elimination_order(nonzero: &[Vec<bool>]) -> Vec<usize> {
+    let n = nonzero.len();
+    let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for i in 0..n {
+        for j in 0..i {
+            if nonzero[i][j] {
+                adj[i].insert(j);
+                adj[j].insert(i);
+            }
+        }
+    }
+    let mut left: BTreeSet<usize> = (0..n).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(&p) = left.iter().min_by_key(|&&i| (adj[i].len(), i)) {
+        left.remove(&p);
+        order.push(p);
+        let nb: Vec<usize> = adj[p].iter().copied().collect();
+        for &x in &nb {
+            adj[x].remove(&p);
+            for &y in &nb {
+                if x != y {
+                    adj[x].insert(y);
+                }
+            }
+        }
+    }
+    order
+}
+
+/// A factorisation `P A Pᵀ = L D Lᵀ`.
+#[derive(Clone, Debug)]
+pub struct Ldl {
+    order: Vec<usize>,
+    l: Vec<Vec<Option<f64>>>,
+    inv_d: Vec<f64>,
+}
+
+impl Ldl {
+    /// Solves `A x = rhs` (`None` entries are structural zeros); the result is `None` where it is
+    /// structurally zero.
+    pub fn solve(&self, rhs: &[Option<f64>]) -> Vec<Option<f64>> {
+        let n = rhs.len();
+        let (order, l) = (&self.order, &self.l);
+        let mut y: Vec<Option<f64>> = Vec::with_capacity(n);
+        for i in 0..n {
+            let subs: Vec<f64> = (0..i).filter_map(|k| Some(l[i][k]? * y[k]?)).collect();
+            y.push(sum_into(rhs[order[i]], &subs));
+        }
+        let mut v: Vec<Option<f64>> = vec![None; n];
+        let mut x: Vec<Option<f64>> = vec![None; n];
+        for i in (0..n).rev() {
+            let subs: Vec<f64> = (i + 1..n)
+                .filter_map(|k| Some(l[k][i]? * v[k]?))
+                .collect();
+            v[i] = sum_into(y[i].map(|yi| yi * self.inv_d[i]), &subs);
+            x[order[i]] = v[i];
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_sparse_symmetric_system() {
+        // A = [[4, 1, 0], [1, 3, 0], [0, 0, 2]]; the third unknown decouples.
+        let nz = vec![
+            vec![true],
+            vec![true, true],
+            vec![false, false, true],
+        ];
+        let p = Pattern::new(nz);
+        let a = vec![
+            vec![Some(4.0)],
+            vec![Some(1.0), Some(3.0)],
+            vec![None, None, Some(2.0)],
+        ];
+        let ldl = p.factorise(&a);
+        let x = ldl.solve(&[Some(1.0), Some(2.0), Some(4.0)]);
+        let x: Vec<f64> = x.into_iter().map(|v| v.unwrap_or(0.0)).collect();
+        // By Cramer's rule: det = 11, x0 = (3 − 2)/11, x1 = (8 − 1)/11, x2 = 2.
+        assert!((x[0] - 1.0 / 11.0).abs() < 1e-15);
+        assert!((x[1] - 7.0 / 11.0).abs() < 1e-15);
+        assert!((x[2] - 2.0).abs() < 1e-15);
+        // The decoupled unknown goes first (degree 0).
+        assert_eq!(p.order(), &[2, 0, 1]);
+    }
+}
