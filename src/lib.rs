@@ -23,6 +23,9 @@
 pub use furuta_core::*;
 pub use furuta_models as models;
 
+#[cfg(feature = "interpret")]
+pub mod interpreted;
+
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

@@ -1,6 +1,7 @@
 //! Stage 5: [`Mechanics`] → Rust tokens: the model type, its inherent methods and constants,
 //! and its `Model` implementation.
 
+pub mod mathml;
 pub mod names;
 pub mod rust;
 pub mod text;

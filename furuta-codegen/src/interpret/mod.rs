@@ -36,7 +36,7 @@ mod tape;
 pub use tape::{Env, Tape};
 
 use crate::check::{self, Checked, Manifold, ParamKind};
-use crate::emit::{names::Names, text};
+use crate::emit::{mathml, names::Names, text};
 use crate::errors::Ctxt;
 use crate::mechanics::{self, Mechanics};
 use crate::parse;
@@ -107,6 +107,7 @@ pub struct Interpreted {
     masses: Vec<String>,
     text: String,
     latex: String,
+    html: String,
     nq: usize,
     nu: usize,
     /// Size of each link's block of `w`.
@@ -143,6 +144,25 @@ fn doc_line(attrs: &[syn::Attribute]) -> String {
         .cloned()
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The tokens inside the first `pendulum! { … }` item of a Rust source file (`None` without
+/// one), or its syntax error.
+#[allow(clippy::result_large_err)]
+pub fn model_tokens(source: &str) -> Result<Option<TokenStream>, syn::Error> {
+    let file = syn::parse_file(source)?;
+    Ok(file.items.into_iter().find_map(|item| match item {
+        syn::Item::Macro(m)
+            if m.mac
+                .path
+                .segments
+                .last()
+                .is_some_and(|s| s.ident == "pendulum") =>
+        {
+            Some(m.mac.tokens)
+        }
+        _ => None,
+    }))
 }
 
 /// `∂m/∂s` for every symbol of `syms`, as the columns of a matrix (`m` a column).
@@ -188,6 +208,23 @@ impl Interpreted {
             syn::Error::new(checked.name.span(), "the mechanics could not be derived")
         })?;
         Ok(Interpreted::new(&checked, &mech))
+    }
+
+    /// Compiles the model of a model file: the first `pendulum! { … }` item of `source` (as
+    /// `furuta new` writes it), its runtime path taken as `::furuta_core`.
+    ///
+    /// # Errors
+    /// A syntax error of the file, a file without a `pendulum!` item, or the model's diagnostics.
+    #[allow(clippy::result_large_err)]
+    pub fn from_source(source: &str) -> Result<Interpreted, syn::Error> {
+        let body = model_tokens(source)?.ok_or_else(|| {
+            syn::Error::new(Span::call_site(), "no `pendulum! { … }` in the file")
+        })?;
+        let mut input: TokenStream = "::furuta_core;".parse().map_err(|_| {
+            syn::Error::new(Span::call_site(), "the runtime path does not tokenize")
+        })?;
+        input.extend(body);
+        Interpreted::from_tokens(input)
     }
 
     /// Builds the tapes of a checked and derived model.
@@ -318,6 +355,7 @@ impl Interpreted {
             masses: m.masses.iter().map(|a| a.name.to_string()).collect(),
             text: text::render(m, mech, &names, text::Style::Text),
             latex: text::render(m, mech, &names, text::Style::Latex),
+            html: mathml::page(m, mech, &names, &doc_line(&m.attrs)),
             nq,
             nu,
             sizes: r.sizes.clone(),
@@ -371,6 +409,11 @@ impl Interpreted {
     /// The derived forms as LaTeX.
     pub fn latex(&self) -> &str {
         &self.latex
+    }
+    /// The derived forms typeset in MathML, as one self-contained HTML page
+    /// ([`crate::emit::mathml::page`]).
+    pub fn html(&self) -> &str {
+        &self.html
     }
     /// Ambient coordinates of `q`.
     pub fn nq(&self) -> usize {
