@@ -53,6 +53,10 @@ use crate::{Jacobians, Manifold, Model, OpCount, ParameterInfo, ParameterKind};
 
 pub use furuta_codegen::interpret::Interpreted as Program;
 
+/// The [`Model::NAME`] of every interpreted model (not a Rust identifier, so no compiled model
+/// has it); its real name is in [`Info`].
+pub const NAME: &str = "<interpreted>";
+
 /// What a compiled model has as constants, for an interpreted one: leaked, hence `'static`.
 #[derive(Clone, Copy, Debug)]
 pub struct Info {
@@ -191,7 +195,7 @@ impl<const LINKS: u32, const NL: usize, const NQ: usize, const NU: usize> Model<
     for Interpreted<LINKS, NL, NQ, NU>
 {
     type Scalar = f64;
-    const NAME: &'static str = "interpreted";
+    const NAME: &'static str = NAME;
     const DESCRIPTION: &'static str = "";
     const MANIFOLDS: &'static [Manifold] = &Self::LIST;
     const DOF: usize = NQ - NL;

@@ -232,3 +232,90 @@ fn spherical_pendulum_tip_is_drawn_where_the_model_puts_it() {
         |q| p.positions(q)[1].into(),
     );
 }
+
+/// What the test copy of an equations page reports: each `<math>`'s box, each fraction's
+/// numerator and denominator boxes, and the errors seen (the page itself has no script; the
+/// test adds this one to its copy).
+const MEASURE: &str = r#"<pre id="furuta-test"></pre><script>
+const errors = [];
+window.addEventListener('error', e => errors.push(String(e.message)));
+window.addEventListener('load', () => {
+  const box = el => { const r = el.getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; };
+  const maths = [...document.querySelectorAll('math')].map(box);
+  const fracs = [...document.querySelectorAll('mfrac')].map(f => [box(f.children[0]), box(f.children[1])]);
+  const mathml = typeof MathMLElement !== 'undefined' && document.querySelector('math') instanceof MathMLElement;
+  document.getElementById('furuta-test').textContent = JSON.stringify({ errors, maths, fracs, mathml });
+});
+</script>"#;
+
+/// `furuta show MODEL --format html`: the page renders in the browser, every equation has a
+/// box, fractions are stacked (numerator above denominator, so MathML is laid out, not shown
+/// as text), nothing is loaded from outside, no error occurs; a screenshot is saved.
+fn check_equations(name: &str, model: &str) {
+    let dir = scratch(&format!("equations-{name}"));
+    let out = Command::new(BIN)
+        .args(["show", model, "--format", "html"])
+        .output()
+        .expect("furuta runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let page = String::from_utf8(out.stdout).expect("the page is UTF-8");
+    assert!(page.starts_with("<!DOCTYPE html>") && page.contains("<math display=\"block\">"));
+    assert!(
+        !page.contains("<script") && !page.contains("http://") && !page.contains(" src="),
+        "the page has a script or refers to something outside itself"
+    );
+    let html = dir.join("equations.html");
+    std::fs::write(&html, &page).unwrap();
+    let probe = dir.join("probe.html");
+    std::fs::write(&probe, page.replace("</body>", &format!("{MEASURE}</body>"))).unwrap();
+
+    let r = report(&browse(&dir, &format!("file://{}", probe.display()), &["--dump-dom"]));
+    assert_eq!(r["errors"], Value::Array(vec![]), "errors in the page");
+    assert_eq!(r["mathml"], Value::Bool(true), "the browser has no MathML elements");
+    let maths = r["maths"].as_array().unwrap();
+    assert_eq!(maths.len(), page.matches("<math ").count());
+    assert!(maths.len() >= 8, "only {} equations", maths.len());
+    for (k, m) in maths.iter().enumerate() {
+        let (w, h) = (m[2].as_f64().unwrap(), m[3].as_f64().unwrap());
+        assert!(w > 20.0 && h > 8.0, "equation {k} has a box of {w} × {h}");
+    }
+    let fracs = r["fracs"].as_array().unwrap();
+    assert!(!fracs.is_empty(), "no fraction on the page");
+    for f in fracs {
+        let (num, den) = (&f[0], &f[1]);
+        let num_bottom = num[1].as_f64().unwrap() + num[3].as_f64().unwrap();
+        let den_top = den[1].as_f64().unwrap();
+        assert!(num_bottom <= den_top + 0.5, "a fraction is not stacked: {f}");
+    }
+    let shot = dir.join("equations.png");
+    browse(
+        &dir,
+        &format!("file://{}", html.display()),
+        &[&format!("--screenshot={}", shot.display())],
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&shot).expect("the screenshot was written"),
+    ));
+    let mut reader = decoder.read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    // Not blank: dark text on the light background.
+    let channels = info.color_type.samples();
+    let dark = buf[..info.buffer_size()]
+        .chunks(channels)
+        .filter(|p| p[..3].iter().all(|&c| c < 100))
+        .count();
+    assert!(dark > 2000, "the screenshot is nearly blank ({dark} dark pixels)");
+    eprintln!("screenshot: {}", shot.display());
+}
+
+#[test]
+fn equations_page_renders_its_mathml() {
+    check_equations("conventional", "conventional");
+}
+
+#[test]
+fn equations_page_of_a_model_file_renders_its_mathml() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/lab.rs");
+    check_equations("lab-file", file.to_str().unwrap());
+}

@@ -250,11 +250,14 @@ fn check_reports_the_compile_fail_cases_as_the_macro_does() {
             continue;
         }
         let expected = diagnostics(&expected_text);
-        let o = furuta(&["check", rs.to_str().unwrap()]);
-        let got = diagnostics(&stderr(&o));
-        assert_eq!(o.status.code(), Some(1), "{}: {}", rs.display(), stderr(&o));
-        for e in &expected {
-            assert!(got.contains(e), "{}: {e:?} not among {got:?}", rs.display());
+        // `check` runs the compiler; `eval` the interpreter, which must refuse the same way.
+        for command in ["check", "eval"] {
+            let o = furuta_with_input(&[command, rs.to_str().unwrap()], "");
+            let got = diagnostics(&stderr(&o));
+            assert_eq!(o.status.code(), Some(1), "{}: {}", rs.display(), stderr(&o));
+            for e in &expected {
+                assert!(got.contains(e), "{command} {}: {e:?} not among {got:?}", rs.display());
+            }
         }
         cases += 1;
     }
@@ -356,4 +359,100 @@ fn animate_writes_a_gif() {
     // 0.5 s of simulated time at 40 ms a frame, played in real time (delays in 10 ms units).
     assert_eq!(frames, 13);
     assert!((48..=54).contains(&delay), "{delay}");
+}
+
+/// `furuta` with `input` on standard input.
+fn furuta_with_input(args: &[&str], input: &str) -> Output {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the furuta binary runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(input.as_bytes())
+        .expect("the input is written");
+    child.wait_with_output().expect("furuta finishes")
+}
+
+/// Every number of a text, in order (JSON lines or CSV rows).
+fn numbers_in(text: &str) -> Vec<f64> {
+    text.split(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+        .filter_map(|t| t.parse::<f64>().ok())
+        .collect()
+}
+
+/// Largest `|a − b| / max(1, |b|)`.
+fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / y.abs().max(1.0))
+        .fold(0.0, f64::max)
+}
+
+/// `eval FILE.rs` interprets the file and answers as the compiled model does, to round-off,
+/// with the file's parameters and its Jacobians; a bad line names the file's own parameters.
+#[test]
+fn eval_file_answers_like_the_compiled_model() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/lab.rs");
+    let f = file.to_str().unwrap();
+    let lines = "{\"q\":[1,0,0.6,-0.8],\"qdot\":[0,2,1.6,1.2],\"u\":[3]}\n\
+                 {\"q\":[0.6,0.8,0,1],\"qdot\":[-0.8,0.6,-0.5,0],\"u\":[-1],\"params\":{\"b1\":0.01}}\n";
+    for extra in [&[][..], &["--jacobian"][..]] {
+        let interpreted = furuta_with_input(&[&["eval", f], extra].concat(), lines);
+        let compiled = furuta_with_input(&[&["eval", "lab"], extra].concat(), lines);
+        assert!(interpreted.status.success(), "{}", stderr(&interpreted));
+        assert!(compiled.status.success(), "{}", stderr(&compiled));
+        let (a, b) = (
+            String::from_utf8(interpreted.stdout).unwrap(),
+            String::from_utf8(compiled.stdout).unwrap(),
+        );
+        assert_eq!(a.lines().count(), 2);
+        let (x, y) = (numbers_in(&a), numbers_in(&b));
+        assert!(x.len() >= 10, "{a}");
+        assert!(largest_difference(&x, &y) <= 1e-12, "{a}\n{b}");
+    }
+    let bad = furuta_with_input(&["eval", f], "{\"q\":[1,0,0,-1],\"qdot\":[0,0,0,0],\"u\":[0],\"params\":{\"m9\":1}}\n");
+    assert_eq!(bad.status.code(), Some(1));
+    let out = String::from_utf8(bad.stdout).unwrap();
+    assert!(out.contains("unknown parameter 'm9'") && out.contains("Rm"), "{out}");
+}
+
+/// `simulate FILE.rs` runs the interpreted model through the same integrators and outputs as
+/// the compiled one: the same CSV to round-off, for every method, with `--params` and `--u`.
+#[test]
+fn simulate_file_runs_like_the_compiled_model() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/conventional.rs");
+    let dir = scratch("simulate-file");
+    for method in ["rk4", "lgvi", "dopri"] {
+        let run = |model: &str, out: &str| {
+            let csv = dir.join(out);
+            let o = furuta(&[
+                "simulate", model, "--q0", "1,0,0.6,-0.8", "--qdot0", "0,2,0,0", "--dt",
+                "0.01", "--steps", "40", "--integrator", method, "--params", "m2=0.15",
+                "--u", "0.05", "--out", csv.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{method}: {}", stderr(&o));
+            (std::fs::read_to_string(csv).unwrap(), stderr(&o))
+        };
+        let (a, summary) = run(file.to_str().unwrap(), &format!("file-{method}.csv"));
+        let (b, _) = run("conventional", &format!("compiled-{method}.csv"));
+        assert_eq!(a.lines().next(), b.lines().next(), "the header");
+        assert_eq!(a.lines().count(), b.lines().count());
+        let d = largest_difference(&numbers_in(&a), &numbers_in(&b));
+        assert!(d <= 1e-10, "{method}: the runs differ by {d:e}");
+        assert!(summary.contains("Conventional"), "{summary}");
+    }
+    // The file's own checks: an unknown parameter, the wrong number of inputs.
+    let f = file.to_str().unwrap();
+    let base = ["simulate", f, "--q0", "1,0,0,-1", "--qdot0", "0,0,0,0", "--steps", "2"];
+    assert_usage(&furuta(&[&base[..], &["--params", "m9=1"]].concat()), "unknown parameter 'm9'");
+    assert_usage(&furuta(&[&base[..], &["--u", "1,2"]].concat()), "1 input (u)");
 }

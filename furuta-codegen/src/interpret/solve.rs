@@ -27,6 +27,7 @@ impl Pattern {
     }
 
     /// The elimination order.
+    #[cfg(test)]
     pub fn order(&self) -> &[usize] {
         &self.order
     }

@@ -126,7 +126,7 @@ impl Visitor for Job {
                 return Err(Failure::Usage(format!(
                     "--u has {} values, {name} has {}",
                     u.len(),
-                    state::torques_phrase(M::TORQUES)
+                    state::torques_phrase(state::meta::<M, NQ, NU>().torques)
                 )));
             }
         }
@@ -193,7 +193,7 @@ where
     let q_cols = find(names("q"))?;
     let qd_cols = find(names("qdot"))?;
     let e_col = column("energy");
-    let u_cols: Vec<Option<usize>> = M::TORQUES
+    let u_cols: Vec<Option<usize>> = state::meta::<M, NQ, NU>().torques
         .iter()
         .enumerate()
         .map(|(k, name)| column(name).or_else(|| column(&format!("u{}", k + 1))))
@@ -480,9 +480,9 @@ where
     let e0 = energy(&frames[0]);
     let mut s = String::new();
     let _ = write!(s, "{{\"model\":\"{name}\",\"masses\":");
-    json_names(&mut s, M::MASSES);
+    json_names(&mut s, state::meta::<M, NQ, NU>().masses);
     s.push_str(",\"torques\":");
-    json_names(&mut s, M::TORQUES);
+    json_names(&mut s, state::meta::<M, NQ, NU>().torques);
     s.push_str(",\"t\":");
     json_numbers(&mut s, kept.iter().map(|&k| frames[k].t));
     s.push_str(",\"x\":");

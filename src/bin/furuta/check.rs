@@ -10,7 +10,9 @@ use clap::Args;
 use codespan_reporting::diagnostic::{Diagnostic, Label};
 use codespan_reporting::files::SimpleFile;
 use codespan_reporting::term::{self, Config};
+use furuta::interpreted::{Info, Program};
 use proc_macro2::{LineColumn, TokenStream};
+use std::sync::Arc;
 
 use super::{Failure, Format};
 
@@ -40,11 +42,15 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
 
 /// Runs `show FILE.rs`: the derived forms of the model in the file.
 pub fn show(path: &Path, format: Format) -> Result<(), Failure> {
-    let d = compile(path)?;
-    let text = match format {
-        Format::Text => d.text,
-        Format::Latex => d.latex,
-        Format::Rust => d.rust,
+    let text = if format == Format::Html {
+        run_compiler(path, Program::from_tokens)?.html().to_string()
+    } else {
+        let d = compile(path)?;
+        match format {
+            Format::Text => d.text,
+            Format::Latex => d.latex,
+            _ => d.rust,
+        }
     };
     let mut out = io::BufWriter::new(io::stdout().lock());
     out.write_all(text.as_bytes()).map_err(Failure::stdout)?;
@@ -57,6 +63,26 @@ pub fn show(path: &Path, format: Format) -> Result<(), Failure> {
 /// Reads, parses and derives the model in `path`; on errors prints them with snippets on stderr
 /// and fails (exit status 1).
 fn compile(path: &Path) -> Result<furuta_codegen::Derived, Failure> {
+    run_compiler(path, furuta_codegen::derive)
+}
+
+/// The model in `path` compiled to the interpreter's tapes, with its metadata (leaked: one model
+/// file per process), and registered as the process's interpreted model; errors as [`compile`]
+/// reports them.
+pub fn interpret(path: &Path) -> Result<(Arc<Program>, Info), Failure> {
+    let program = Arc::new(run_compiler(path, Program::from_tokens)?);
+    let info = Info::leak(&program);
+    super::state::set_interpreted(info);
+    Ok((program, info))
+}
+
+/// Reads the model in `path` and hands its macro input to `stage`; on errors prints them with
+/// snippets on stderr and fails (exit status 1).
+#[allow(clippy::result_large_err)]
+fn run_compiler<T>(
+    path: &Path,
+    stage: impl FnOnce(TokenStream) -> Result<T, syn::Error>,
+) -> Result<T, Failure> {
     let source = std::fs::read_to_string(path)
         .map_err(|e| Failure::Usage(format!("{}: cannot read it: {e}", path.display())))?;
     let name = path.display().to_string();
@@ -71,7 +97,7 @@ fn compile(path: &Path) -> Result<furuta_codegen::Derived, Failure> {
         Ok(Some(body)) => {
             let mut input: TokenStream = "::furuta_core;".parse().expect("a path parses");
             input.extend(body);
-            match furuta_codegen::derive(input) {
+            match stage(input) {
                 Ok(d) => return Ok(d),
                 Err(e) => e
                     .into_iter()

@@ -200,7 +200,7 @@ where
                 n if n == NU => Ok((SVector::from_column_slice(&v), false)),
                 n => Err(Failure::Usage(format!(
                     "--u-max has {n} values, {name} has {}",
-                    state::torques_phrase(M::TORQUES)
+                    state::torques_phrase(state::meta::<M, NQ, NU>().torques)
                 ))),
             }
         }

@@ -55,10 +55,51 @@ struct Eval<R, W> {
     jacobian: bool,
 }
 
+/// Answers every line of standard input for the model in the file `path`, interpreted.
+pub fn run_file(path: &std::path::Path, jacobian: bool) -> Result<(), Failure> {
+    let (program, info) = super::check::interpret(path)?;
+    let input = BufReader::with_capacity(1 << 16, io::stdin().lock());
+    let output = io::BufWriter::new(io::stdout().lock());
+    let eval = Eval {
+        input,
+        output,
+        jacobian,
+    };
+    furuta::interpreted::visit(program, Interpreted(eval, info.name)).map_err(Failure::Usage)?
+}
+
+/// The answering loop on an interpreted model, and the model's name.
+struct Interpreted<R, W>(Eval<R, W>, &'static str);
+
+impl<R: Read, W: Write> furuta::interpreted::Visitor for Interpreted<R, W> {
+    type Output = Result<(), Failure>;
+
+    fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        self.0.answer_all(self.1, model)
+    }
+}
+
 impl<R: Read, W: Write> Visitor for Eval<R, W> {
     type Output = Result<(), Failure>;
 
     fn visit<M, const NQ: usize, const NU: usize>(
+        self,
+        name: &'static str,
+        model: M,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        self.answer_all(name, model)
+    }
+}
+
+impl<R: Read, W: Write> Eval<R, W> {
+    /// Answers every line for `model` (called `name`).
+    fn answer_all<M, const NQ: usize, const NU: usize>(
         mut self,
         name: &'static str,
         model: M,
@@ -201,14 +242,14 @@ where
             return Err(format!(
                 "u has {} components, {name} has {}",
                 u.len(),
-                state::torques_phrase(M::TORQUES)
+                state::torques_phrase(state::meta::<M, NQ, NU>().torques)
             ))
         }
         None if NU == 0 => Vec::new(),
         None => {
             return Err(format!(
                 "u is missing: {name} has {}; give \"u\": [...]",
-                state::torques_phrase(M::TORQUES)
+                state::torques_phrase(state::meta::<M, NQ, NU>().torques)
             ))
         }
     };

@@ -136,12 +136,14 @@ pub enum Format {
     Latex,
     /// The generated Rust source of the dynamics.
     Rust,
+    /// One self-contained HTML page with the derived forms typeset in MathML (no scripts).
+    Html,
 }
 
 /// Arguments of `eval`.
 #[derive(Debug, Args)]
 struct EvalArgs {
-    /// The model (see `furuta list`).
+    /// The model (see `furuta list`), or a model file `FILE.rs` (interpreted).
     model: String,
     /// Add the exact Jacobians of the accelerations to every answer.
     #[arg(long)]
@@ -158,6 +160,7 @@ pub fn main() -> ExitCode {
         Command::List => list::run(),
         Command::Show(a) if check::is_file(&a.model) => check::show(a.model.as_ref(), a.format),
         Command::Show(a) => show::run(&a.model, a.format),
+        Command::Eval(a) if check::is_file(&a.model) => eval::run_file(a.model.as_ref(), a.jacobian),
         Command::Eval(a) => eval::run(&a.model, a.jacobian),
         Command::Demo => demo::run(),
         Command::Simulate(a) => simulate::run(&a),

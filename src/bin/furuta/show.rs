@@ -24,18 +24,36 @@ impl Visitor for Form {
         match self.0 {
             Format::Text => M::DERIVED_TEXT,
             Format::Latex => M::DERIVED_LATEX,
-            Format::Rust => M::GENERATED_RUST,
+            Format::Rust | Format::Html => M::GENERATED_RUST,
         }
     }
 }
 
 /// Prints `format` of the model called `model`.
 pub fn run(model: &str, format: Format) -> Result<(), Failure> {
+    if format == Format::Html {
+        return html(model);
+    }
     let text = furuta::models::visit(model, Form(format)).ok_or_else(|| unknown_model(model))?;
     let mut out = io::BufWriter::new(io::stdout().lock());
     out.write_all(text.as_bytes()).map_err(Failure::stdout)?;
     if !text.ends_with('\n') {
         out.write_all(b"\n").map_err(Failure::stdout)?;
     }
+    out.flush().map_err(Failure::stdout)
+}
+
+/// Prints the HTML page of the shipped model called `model`: its file, embedded in the registry,
+/// through the compiler and the MathML renderer.
+fn html(model: &str) -> Result<(), Failure> {
+    let entry = furuta::models::MODELS
+        .iter()
+        .find(|e| e.name == model)
+        .ok_or_else(|| unknown_model(model))?;
+    let program = furuta::interpreted::Program::from_source(entry.source)
+        .map_err(|e| Failure::Failed(format!("{model}: {e}")))?;
+    let mut out = io::BufWriter::new(io::stdout().lock());
+    out.write_all(program.html().as_bytes())
+        .map_err(Failure::stdout)?;
     out.flush().map_err(Failure::stdout)
 }

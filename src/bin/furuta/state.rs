@@ -153,6 +153,46 @@ fn kind_rule(kind: ParameterKind) -> &'static str {
     }
 }
 
+/// The model file interpreted by this process, if any (`furuta eval/simulate FILE.rs`): its
+/// metadata, which an interpreted model cannot carry as constants.
+static INTERPRETED: std::sync::OnceLock<furuta::interpreted::Info> = std::sync::OnceLock::new();
+
+/// Records the metadata of the model file this process interprets (one per process).
+pub fn set_interpreted(info: furuta::interpreted::Info) {
+    let _ = INTERPRETED.set(info);
+}
+
+/// What the command line says about a model: its constants for a compiled model, the file's
+/// metadata for the interpreted one.
+#[derive(Clone, Copy, Debug)]
+pub struct Meta {
+    /// The parameters.
+    pub parameters: &'static [furuta::ParameterInfo],
+    /// Input names.
+    pub torques: &'static [&'static str],
+    /// Mass names.
+    pub masses: &'static [&'static str],
+}
+
+/// The [`Meta`] of `M`.
+pub fn meta<M, const NQ: usize, const NU: usize>() -> Meta
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    match INTERPRETED.get() {
+        Some(info) if M::NAME == furuta::interpreted::NAME => Meta {
+            parameters: info.parameters,
+            torques: info.torques,
+            masses: info.masses,
+        },
+        _ => Meta {
+            parameters: M::PARAMETERS,
+            torques: M::TORQUES,
+            masses: M::MASSES,
+        },
+    }
+}
+
 /// Sets the parameter called `name`, refusing unknown names and values of the wrong kind.
 pub fn set_parameter<M, const NQ: usize, const NU: usize>(
     model: &mut M,
@@ -163,14 +203,15 @@ pub fn set_parameter<M, const NQ: usize, const NU: usize>(
 where
     M: Model<NQ, NU, Scalar = f64>,
 {
-    let Some(index) = M::PARAMETERS.iter().position(|p| p.name == name) else {
-        let known: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    let parameters = meta::<M, NQ, NU>().parameters;
+    let Some(index) = parameters.iter().position(|p| p.name == name) else {
+        let known: Vec<&str> = parameters.iter().map(|p| p.name).collect();
         return Err(format!(
             "unknown parameter '{name}' ({model_name} has {})",
             known.join(", ")
         ));
     };
-    let kind = M::PARAMETERS[index].kind;
+    let kind = parameters[index].kind;
     if !kind.accepts(value) {
         return Err(format!(
             "parameter {name} = {value} is not a valid {}",

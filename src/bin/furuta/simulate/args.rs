@@ -60,7 +60,7 @@ impl ControllerKind {
 #[derive(Debug, Args)]
 #[command(group(ArgGroup::new("duration").required(true).args(["steps", "t_end"])))]
 pub struct SimulateArgs {
-    /// The model (see `furuta list`).
+    /// The model (see `furuta list`), or a model file `FILE.rs` (interpreted: exact, slower).
     pub model: String,
     /// Initial configuration: the ambient components of q, link by link, comma-separated. Each
     /// link is a unit vector; within 1e-3 of unit length it is normalized (with a note).
@@ -268,7 +268,9 @@ impl Sim {
             )),
             None => None,
         };
-        if furuta::models::MODELS.iter().all(|e| e.name != args.model) {
+        if !super::super::check::is_file(&args.model)
+            && furuta::models::MODELS.iter().all(|e| e.name != args.model)
+        {
             return Err(unknown_model(&args.model));
         }
         // Create the outputs before running, so that a bad path fails at once.

@@ -36,8 +36,29 @@ const PROJECTABLE: f64 = 1e-3;
 
 /// Runs `simulate` with `args`.
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
+    if super::check::is_file(&args.model) {
+        // The model file first, so that its mistakes are reported before any output is created.
+        let (program, info) = super::check::interpret(args.model.as_ref())?;
+        let sim = Sim::parse(args)?;
+        return furuta::interpreted::visit(program, Interpreted(sim, info.name))
+            .map_err(Failure::Usage)?;
+    }
     let sim = Sim::parse(args)?;
     furuta::models::visit(&args.model, sim).ok_or_else(|| unknown_model(&args.model))?
+}
+
+/// A run of the interpreted model of a file, and the model's name.
+struct Interpreted(Sim, &'static str);
+
+impl furuta::interpreted::Visitor for Interpreted {
+    type Output = Result<(), Failure>;
+
+    fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        self.0.run_model(self.1, model)
+    }
 }
 
 /// The initial state: as given when it is on the manifold to [`EXACT`], projected onto it (with
@@ -166,7 +187,7 @@ impl Sim {
                 return Err(Failure::Usage(format!(
                     "--u has {} values, {name} has {}",
                     u.len(),
-                    state::torques_phrase(M::TORQUES)
+                    state::torques_phrase(state::meta::<M, NQ, NU>().torques)
                 )))
             }
             None => vec![0.0; NU],
@@ -231,6 +252,20 @@ impl Visitor for Sim {
     type Output = Result<(), Failure>;
 
     fn visit<M, const NQ: usize, const NU: usize>(
+        self,
+        name: &'static str,
+        base: M,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        self.run_model(name, base)
+    }
+}
+
+impl Sim {
+    /// The run of `base` (called `name`), compiled or interpreted.
+    fn run_model<M, const NQ: usize, const NU: usize>(
         mut self,
         name: &'static str,
         base: M,
@@ -241,7 +276,7 @@ impl Visitor for Sim {
         let (model, u) = self.configure(name, base)?;
         let links = state::links(M::MANIFOLDS);
         // Friction and motors (their back-EMF) dissipate even without an input.
-        let dissipative = M::PARAMETERS.iter().any(|p| {
+        let dissipative = state::meta::<M, NQ, NU>().parameters.iter().any(|p| {
             matches!(
                 p.kind,
                 furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
