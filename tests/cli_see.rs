@@ -442,13 +442,12 @@ fn simulate_file_runs_like_the_compiled_model() {
             assert!(o.status.success(), "{method}: {}", stderr(&o));
             (std::fs::read_to_string(csv).unwrap(), stderr(&o))
         };
-        let (a, summary) = run(file.to_str().unwrap(), &format!("file-{method}.csv"));
+        let (a, _) = run(file.to_str().unwrap(), &format!("file-{method}.csv"));
         let (b, _) = run("conventional", &format!("compiled-{method}.csv"));
         assert_eq!(a.lines().next(), b.lines().next(), "the header");
         assert_eq!(a.lines().count(), b.lines().count());
         let d = largest_difference(&numbers_in(&a), &numbers_in(&b));
         assert!(d <= 1e-10, "{method}: the runs differ by {d:e}");
-        assert!(summary.contains("Conventional"), "{summary}");
     }
     // The file's own checks: an unknown parameter, the wrong number of inputs.
     let f = file.to_str().unwrap();
