@@ -24,6 +24,8 @@ pub struct Entry {
     pub description: &'static str,
     /// The model's source file, relative to this crate's folder (`conventional.rs`, …).
     pub file: &'static str,
+    /// The model file's text (`furuta show MODEL --format html` runs the compiler on it).
+    pub source: &'static str,
 }
 
 /// Something to do with a model chosen by name at run time, monomorphised per model (no dynamic
@@ -57,6 +59,7 @@ macro_rules! models {
             manifold: <$ty>::MANIFOLD,
             description: <$ty>::DESCRIPTION,
             file: concat!(stringify!($module), ".rs"),
+            source: include_str!(concat!(stringify!($module), ".rs")),
         }),*];
 
         /// Runs `visitor` on the model called `name` (with its default parameters); `None` when

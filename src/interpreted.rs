@@ -5,7 +5,7 @@
 //! `Model` has const dimensions and const metadata, known only at run time for a file. The
 //! dimensions and the manifold of each link are therefore type parameters, and [`visit`]
 //! dispatches over the few shapes a quickly tried model has: one to three links, each on S¹ or
-//! S², with up to two inputs (40 monomorphisations; a larger model belongs in the workspace).
+//! S², with up to two inputs (42 monomorphisations; a larger model belongs in the workspace).
 //! The metadata that cannot be a constant (names, parameters, the derived forms) comes from
 //! [`Info`], leaked once per process so that it is `'static` like a compiled model's.
 //!
@@ -119,7 +119,12 @@ impl Info {
             })
             .collect();
         let names = |v: &[String]| -> &'static [&'static str] {
-            Box::leak(v.iter().map(|s| leak(s)).collect::<Vec<_>>().into_boxed_slice())
+            Box::leak(
+                v.iter()
+                    .map(|s| leak(s))
+                    .collect::<Vec<_>>()
+                    .into_boxed_slice(),
+            )
         };
         Info {
             name: leak(p.name()),

@@ -257,7 +257,11 @@ fn check_equations(name: &str, model: &str) {
         .args(["show", model, "--format", "html"])
         .output()
         .expect("furuta runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let page = String::from_utf8(out.stdout).expect("the page is UTF-8");
     assert!(page.starts_with("<!DOCTYPE html>") && page.contains("<math display=\"block\">"));
     assert!(
@@ -267,11 +271,23 @@ fn check_equations(name: &str, model: &str) {
     let html = dir.join("equations.html");
     std::fs::write(&html, &page).unwrap();
     let probe = dir.join("probe.html");
-    std::fs::write(&probe, page.replace("</body>", &format!("{MEASURE}</body>"))).unwrap();
+    std::fs::write(
+        &probe,
+        page.replace("</body>", &format!("{MEASURE}</body>")),
+    )
+    .unwrap();
 
-    let r = report(&browse(&dir, &format!("file://{}", probe.display()), &["--dump-dom"]));
+    let r = report(&browse(
+        &dir,
+        &format!("file://{}", probe.display()),
+        &["--dump-dom"],
+    ));
     assert_eq!(r["errors"], Value::Array(vec![]), "errors in the page");
-    assert_eq!(r["mathml"], Value::Bool(true), "the browser has no MathML elements");
+    assert_eq!(
+        r["mathml"],
+        Value::Bool(true),
+        "the browser has no MathML elements"
+    );
     let maths = r["maths"].as_array().unwrap();
     assert_eq!(maths.len(), page.matches("<math ").count());
     assert!(maths.len() >= 8, "only {} equations", maths.len());
@@ -285,7 +301,10 @@ fn check_equations(name: &str, model: &str) {
         let (num, den) = (&f[0], &f[1]);
         let num_bottom = num[1].as_f64().unwrap() + num[3].as_f64().unwrap();
         let den_top = den[1].as_f64().unwrap();
-        assert!(num_bottom <= den_top + 0.5, "a fraction is not stacked: {f}");
+        assert!(
+            num_bottom <= den_top + 0.5,
+            "a fraction is not stacked: {f}"
+        );
     }
     let shot = dir.join("equations.png");
     browse(
@@ -305,7 +324,10 @@ fn check_equations(name: &str, model: &str) {
         .chunks(channels)
         .filter(|p| p[..3].iter().all(|&c| c < 100))
         .count();
-    assert!(dark > 2000, "the screenshot is nearly blank ({dark} dark pixels)");
+    assert!(
+        dark > 2000,
+        "the screenshot is nearly blank ({dark} dark pixels)"
+    );
     eprintln!("screenshot: {}", shot.display());
 }
 

@@ -256,7 +256,11 @@ fn check_reports_the_compile_fail_cases_as_the_macro_does() {
             let got = diagnostics(&stderr(&o));
             assert_eq!(o.status.code(), Some(1), "{}: {}", rs.display(), stderr(&o));
             for e in &expected {
-                assert!(got.contains(e), "{command} {}: {e:?} not among {got:?}", rs.display());
+                assert!(
+                    got.contains(e),
+                    "{command} {}: {e:?} not among {got:?}",
+                    rs.display()
+                );
             }
         }
         cases += 1;
@@ -419,10 +423,16 @@ fn eval_file_answers_like_the_compiled_model() {
         assert!(x.len() >= 10, "{a}");
         assert!(largest_difference(&x, &y) <= 1e-12, "{a}\n{b}");
     }
-    let bad = furuta_with_input(&["eval", f], "{\"q\":[1,0,0,-1],\"qdot\":[0,0,0,0],\"u\":[0],\"params\":{\"m9\":1}}\n");
+    let bad = furuta_with_input(
+        &["eval", f],
+        "{\"q\":[1,0,0,-1],\"qdot\":[0,0,0,0],\"u\":[0],\"params\":{\"m9\":1}}\n",
+    );
     assert_eq!(bad.status.code(), Some(1));
     let out = String::from_utf8(bad.stdout).unwrap();
-    assert!(out.contains("unknown parameter 'm9'") && out.contains("Rm"), "{out}");
+    assert!(
+        out.contains("unknown parameter 'm9'") && out.contains("Rm"),
+        "{out}"
+    );
 }
 
 /// `simulate FILE.rs` runs the interpreted model through the same integrators and outputs as
@@ -435,9 +445,24 @@ fn simulate_file_runs_like_the_compiled_model() {
         let run = |model: &str, out: &str| {
             let csv = dir.join(out);
             let o = furuta(&[
-                "simulate", model, "--q0", "1,0,0.6,-0.8", "--qdot0", "0,2,0,0", "--dt",
-                "0.01", "--steps", "40", "--integrator", method, "--params", "m2=0.15",
-                "--u", "0.05", "--out", csv.to_str().unwrap(),
+                "simulate",
+                model,
+                "--q0",
+                "1,0,0.6,-0.8",
+                "--qdot0",
+                "0,2,0,0",
+                "--dt",
+                "0.01",
+                "--steps",
+                "40",
+                "--integrator",
+                method,
+                "--params",
+                "m2=0.15",
+                "--u",
+                "0.05",
+                "--out",
+                csv.to_str().unwrap(),
             ]);
             assert!(o.status.success(), "{method}: {}", stderr(&o));
             (std::fs::read_to_string(csv).unwrap(), stderr(&o))
@@ -451,7 +476,15 @@ fn simulate_file_runs_like_the_compiled_model() {
     }
     // The file's own checks: an unknown parameter, the wrong number of inputs.
     let f = file.to_str().unwrap();
-    let base = ["simulate", f, "--q0", "1,0,0,-1", "--qdot0", "0,0,0,0", "--steps", "2"];
-    assert_usage(&furuta(&[&base[..], &["--params", "m9=1"]].concat()), "unknown parameter 'm9'");
-    assert_usage(&furuta(&[&base[..], &["--u", "1,2"]].concat()), "1 input (u)");
+    let base = [
+        "simulate", f, "--q0", "1,0,0,-1", "--qdot0", "0,0,0,0", "--steps", "2",
+    ];
+    assert_usage(
+        &furuta(&[&base[..], &["--params", "m9=1"]].concat()),
+        "unknown parameter 'm9'",
+    );
+    assert_usage(
+        &furuta(&[&base[..], &["--u", "1,2"]].concat()),
+        "1 input (u)",
+    );
 }

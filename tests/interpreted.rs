@@ -17,19 +17,20 @@ use furuta::{Manifold, Model, ParameterKind, State, WithScalar};
 /// `|a − b| / max(1, |b|)` over whole vectors or matrices (column-major slices).
 fn rel(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let n: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
     d / n.max(1.0)
 }
 
 const TOL: f64 = 1e-12;
 
-fn program(name: &str) -> Arc<Program> {
-    let path = format!(
-        "{}/models/{}.rs",
-        env!("CARGO_MANIFEST_DIR"),
-        name.replace('-', "_")
-    );
+fn program(file: &str) -> Arc<Program> {
+    let path = format!("{}/models/{file}", env!("CARGO_MANIFEST_DIR"));
     let source = std::fs::read_to_string(&path).expect("the model file is read");
     Arc::new(Program::from_source(&source).unwrap_or_else(|e| panic!("{path}: {e}")))
 }
@@ -89,8 +90,11 @@ impl Visitor for Compare {
         assert_eq!(info.masses, M::MASSES, "{name}");
         assert_eq!(info.derived_text, M::DERIVED_TEXT, "{name}");
         assert_eq!(info.derived_latex, M::DERIVED_LATEX, "{name}");
-        interpreted::visit(self.program.clone(), Against::<M, NQ, NU> { compiled: model })
-            .expect("every shipped model has a shape the interpreter dispatches");
+        interpreted::visit(
+            self.program.clone(),
+            Against::<M, NQ, NU> { compiled: model },
+        )
+        .expect("every shipped model has a shape the interpreter dispatches");
     }
 }
 
@@ -130,17 +134,33 @@ where
             let iqdd = SVector::<f64, NQ2>::from_column_slice(&qdd);
             let check = |what: &str, a: &[f64], b: &[f64]| {
                 let r = rel(a, b);
-                assert!(r <= TOL, "{} {what}, trial {trial}: {r:e}\n{a:?}\n{b:?}", C::NAME);
+                assert!(
+                    r <= TOL,
+                    "{} {what}, trial {trial}: {r:e}\n{a:?}\n{b:?}",
+                    C::NAME
+                );
             };
             let flat = |v: Vec<furuta::nalgebra::Vector3<f64>>| -> Vec<f64> {
                 v.iter().flat_map(|x| x.iter().copied()).collect()
             };
-            check("positions", &flat(i.mass_positions(&iq)), &flat(c.mass_positions(&cq)));
-            check("T", &[i.kinetic_energy(&iq, &iqd)], &[c.kinetic_energy(&cq, &cqd)]);
+            check(
+                "positions",
+                &flat(i.mass_positions(&iq)),
+                &flat(c.mass_positions(&cq)),
+            );
+            check(
+                "T",
+                &[i.kinetic_energy(&iq, &iqd)],
+                &[c.kinetic_energy(&cq, &cqd)],
+            );
             check("U", &[i.potential_energy(&iq)], &[c.potential_energy(&cq)]);
             check("E", &[i.energy(&iq, &iqd)], &[c.energy(&cq, &cqd)]);
             check("L", &[i.lagrangian(&iq, &iqd)], &[c.lagrangian(&cq, &cqd)]);
-            check("M", i.mass_matrix(&iq).as_slice(), c.mass_matrix(&cq).as_slice());
+            check(
+                "M",
+                i.mass_matrix(&iq).as_slice(),
+                c.mass_matrix(&cq).as_slice(),
+            );
             check(
                 "dT/dq",
                 i.kinetic_gradient(&iq, &iqd).as_slice(),
@@ -167,8 +187,10 @@ where
             );
             check(
                 "dtau/dqd",
-                i.generalized_force_velocity_jacobian(&iq, &iqd, &iu).as_slice(),
-                c.generalized_force_velocity_jacobian(&cq, &cqd, &cu).as_slice(),
+                i.generalized_force_velocity_jacobian(&iq, &iqd, &iu)
+                    .as_slice(),
+                c.generalized_force_velocity_jacobian(&cq, &cqd, &cu)
+                    .as_slice(),
             );
             check(
                 "residual",
@@ -176,7 +198,11 @@ where
                 c.residual(&cq, &cqd, &cqdd, &cu).as_slice(),
             );
             let ifd = i.forward_dynamics(&iq, &iqd, &iu);
-            check("qdd", ifd.as_slice(), c.forward_dynamics(&cq, &cqd, &cu).as_slice());
+            check(
+                "qdd",
+                ifd.as_slice(),
+                c.forward_dynamics(&cq, &cqd, &cu).as_slice(),
+            );
             // The interpreted accelerations solve the compiled equations of motion.
             let ifd_c = SVector::<f64, NQ>::from_column_slice(ifd.as_slice());
             let m = DMatrix::from_column_slice(NQ, NQ, c.mass_matrix(&cq).as_slice());
@@ -205,10 +231,18 @@ fn integrators_agree<C, M, const NQ: usize, const NU: usize, const NQ2: usize, c
 {
     let mut rng = Rng::new(7);
     let (q, qd) = state(&mut rng, C::MANIFOLDS);
-    let s_c = State::<NQ>::new(C::MANIFOLDS, SVector::from_column_slice(&q), SVector::from_column_slice(&qd))
-        .expect("a state on the manifold");
-    let s_m = State::<NQ2>::new(M::MANIFOLDS, SVector::from_column_slice(&q), SVector::from_column_slice(&qd))
-        .expect("a state on the manifold");
+    let s_c = State::<NQ>::new(
+        C::MANIFOLDS,
+        SVector::from_column_slice(&q),
+        SVector::from_column_slice(&qd),
+    )
+    .expect("a state on the manifold");
+    let s_m = State::<NQ2>::new(
+        M::MANIFOLDS,
+        SVector::from_column_slice(&q),
+        SVector::from_column_slice(&qd),
+    )
+    .expect("a state on the manifold");
     let u_c = |t: f64, _: &SVector<f64, NQ>, _: &SVector<f64, NQ>| {
         SVector::<f64, NU>::from_element(0.1 * t.cos())
     };
@@ -216,20 +250,33 @@ fn integrators_agree<C, M, const NQ: usize, const NU: usize, const NQ2: usize, c
         SVector::<f64, NU2>::from_element(0.1 * t.cos())
     };
     let close = |what: &str, a: &State<NQ>, b: &State<NQ2>| {
-        let r = rel(b.q().as_slice(), a.q().as_slice()).max(rel(b.qd().as_slice(), a.qd().as_slice()));
+        let r =
+            rel(b.q().as_slice(), a.q().as_slice()).max(rel(b.qd().as_slice(), a.qd().as_slice()));
         assert!(r <= 1e-10, "{} {what}: {r:e}", C::NAME);
     };
     let rk4 = Rk4::new(1e-3);
-    let a = rk4.integrate_steps(c, &s_c, 0.0, 200, u_c, |_, _| {}).expect("runs");
-    let b = rk4.integrate_steps(m, &s_m, 0.0, 200, u_m, |_, _| {}).expect("runs");
+    let a = rk4
+        .integrate_steps(c, &s_c, 0.0, 200, u_c, |_, _| {})
+        .expect("runs");
+    let b = rk4
+        .integrate_steps(m, &s_m, 0.0, 200, u_m, |_, _| {})
+        .expect("runs");
     close("rk4", &a.state, &b.state);
     let lgvi = Lgvi::new(1e-3);
-    let a = lgvi.integrate_steps(c, &s_c, 0.0, 100, u_c, |_, _| {}).expect("runs");
-    let b = lgvi.integrate_steps(m, &s_m, 0.0, 100, u_m, |_, _| {}).expect("runs");
+    let a = lgvi
+        .integrate_steps(c, &s_c, 0.0, 100, u_c, |_, _| {})
+        .expect("runs");
+    let b = lgvi
+        .integrate_steps(m, &s_m, 0.0, 100, u_m, |_, _| {})
+        .expect("runs");
     close("lgvi", &a.state, &b.state);
     let dp = DormandPrince::new(1e-10, 1e-10);
-    let a = dp.integrate_until(c, &s_c, 0.0, 0.2, u_c, |_, _| {}).expect("runs");
-    let b = dp.integrate_until(m, &s_m, 0.0, 0.2, u_m, |_, _| {}).expect("runs");
+    let a = dp
+        .integrate_until(c, &s_c, 0.0, 0.2, u_c, |_, _| {})
+        .expect("runs");
+    let b = dp
+        .integrate_until(m, &s_m, 0.0, 0.2, u_m, |_, _| {})
+        .expect("runs");
     close("dopri", &a.state, &b.state);
 }
 
@@ -237,14 +284,14 @@ fn integrators_agree<C, M, const NQ: usize, const NU: usize, const NQ2: usize, c
 fn interpreted_and_compiled_agree_on_every_shipped_model() {
     assert!(!MODELS.is_empty());
     for entry in MODELS {
-        let program = program(entry.name);
+        let program = program(entry.file);
         furuta::models::visit(entry.name, Compare { program }).expect("a shipped model");
     }
 }
 
 #[test]
 fn f_terms_and_mass_blocks_agree_with_the_generated_methods() {
-    let p = program("conventional");
+    let p = program("conventional.rs");
     let c = furuta::models::Conventional::default();
     let defaults = p.defaults();
     let mut rng = Rng::new(11);

@@ -298,7 +298,10 @@ fn indexed(base: &str, i: usize, j: Option<usize>) -> String {
 }
 
 fn norm_sq(x: &str) -> String {
-    sup(&row(&[mo("&#x2016;"), x.to_string(), mo("&#x2016;")]), &mn("2"))
+    sup(
+        &row(&[mo("&#x2016;"), x.to_string(), mo("&#x2016;")]),
+        &mn("2"),
+    )
 }
 
 fn transposed(x: &str) -> String {

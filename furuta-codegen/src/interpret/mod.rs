@@ -37,7 +37,6 @@ pub use tape::{Env, Tape};
 
 use crate::check::{self, Checked, Manifold, ParamKind};
 use crate::emit::{mathml, names::Names, text};
-use crate::errors::Ctxt;
 use crate::mechanics::{self, Mechanics};
 use crate::parse;
 use crate::symbolic::poly::{PMat, Poly, Sym};
@@ -196,12 +195,12 @@ impl Interpreted {
     #[allow(clippy::result_large_err)]
     pub fn from_tokens(input: TokenStream) -> Result<Interpreted, syn::Error> {
         let model = parse::parse_model(input)?;
-        let mut cx = Ctxt::new();
+        // The diagnostics collector, whatever its name, as `check` takes it.
+        let mut cx = Default::default();
         let checked = check::check(model, &mut cx);
         cx.check()?;
-        let checked = checked.ok_or_else(|| {
-            syn::Error::new(Span::call_site(), "the model could not be checked")
-        })?;
+        let checked = checked
+            .ok_or_else(|| syn::Error::new(Span::call_site(), "the model could not be checked"))?;
         let mech = mechanics::derive(&checked, &mut cx);
         cx.check()?;
         let mech = mech.ok_or_else(|| {
@@ -425,7 +424,7 @@ impl Interpreted {
     }
     /// Degrees of freedom.
     pub fn dof(&self) -> usize {
-        self.manifolds.iter().map(|m| m.dof()).sum()
+        self.manifolds.iter().map(|m| m.ambient() - 1).sum()
     }
 }
 
@@ -435,7 +434,15 @@ impl Interpreted {
 /// by link, `u` the inputs. Lengths are the caller's to check (the methods panic on short
 /// slices, like indexing).
 impl Interpreted {
-    fn eval(&self, tape: &Tape, p: &[f64], q: &[f64], qd: &[f64], qdd: &[f64], u: &[f64]) -> Vec<f64> {
+    fn eval(
+        &self,
+        tape: &Tape,
+        p: &[f64],
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        u: &[f64],
+    ) -> Vec<f64> {
         let derived: Vec<f64> = self
             .derived
             .iter()
@@ -494,7 +501,12 @@ impl Interpreted {
         self.eval(&self.tapes.momentum_jacobian, p, q, qd, &[], &[])
     }
     /// `(∂K/∂q, ∂K/∂q̇)` of `K = kinetic_gradient` (each column-major).
-    pub fn kinetic_gradient_jacobians(&self, p: &[f64], q: &[f64], qd: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    pub fn kinetic_gradient_jacobians(
+        &self,
+        p: &[f64],
+        q: &[f64],
+        qd: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
         let mut v = self.eval(&self.tapes.kinetic_gradient_jacobians, p, q, qd, &[], &[]);
         let second = v.split_off(self.nq * self.nq);
         (v, second)

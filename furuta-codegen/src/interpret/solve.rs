@@ -42,15 +42,11 @@ impl Pattern {
         let mut e: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
         let mut inv_d = Vec::with_capacity(n);
         for j in 0..n {
-            let subs: Vec<f64> = (0..j)
-                .filter_map(|k| Some(l[j][k]? * e[j][k]?))
-                .collect();
+            let subs: Vec<f64> = (0..j).filter_map(|k| Some(l[j][k]? * e[j][k]?)).collect();
             let dj = sum_into(at(j, j), &subs).unwrap_or(0.0);
             inv_d.push(1.0 / dj);
             for i in j + 1..n {
-                let subs: Vec<f64> = (0..j)
-                    .filter_map(|k| Some(l[i][k]? * e[j][k]?))
-                    .collect();
+                let subs: Vec<f64> = (0..j).filter_map(|k| Some(l[i][k]? * e[j][k]?)).collect();
                 if let Some(eij) = sum_into(at(i, j), &subs) {
                     l[i][j] = Some(eij * inv_d[j]);
                     e[i][j] = Some(eij);
@@ -130,9 +126,7 @@ impl Ldl {
         let mut v: Vec<Option<f64>> = vec![None; n];
         let mut x: Vec<Option<f64>> = vec![None; n];
         for i in (0..n).rev() {
-            let subs: Vec<f64> = (i + 1..n)
-                .filter_map(|k| Some(l[k][i]? * v[k]?))
-                .collect();
+            let subs: Vec<f64> = (i + 1..n).filter_map(|k| Some(l[k][i]? * v[k]?)).collect();
             v[i] = sum_into(y[i].map(|yi| yi * self.inv_d[i]), &subs);
             x[order[i]] = v[i];
         }
@@ -147,11 +141,7 @@ mod tests {
     #[test]
     fn solves_a_sparse_symmetric_system() {
         // A = [[4, 1, 0], [1, 3, 0], [0, 0, 2]]; the third unknown decouples.
-        let nz = vec![
-            vec![true],
-            vec![true, true],
-            vec![false, false, true],
-        ];
+        let nz = vec![vec![true], vec![true, true], vec![false, false, true]];
         let p = Pattern::new(nz);
         let a = vec![
             vec![Some(4.0)],

@@ -122,4 +122,3 @@ impl Tape {
         self.roots.iter().map(|&r| v[r as usize]).collect()
     }
 }
-

@@ -193,7 +193,8 @@ where
     let q_cols = find(names("q"))?;
     let qd_cols = find(names("qdot"))?;
     let e_col = column("energy");
-    let u_cols: Vec<Option<usize>> = state::meta::<M, NQ, NU>().torques
+    let u_cols: Vec<Option<usize>> = state::meta::<M, NQ, NU>()
+        .torques
         .iter()
         .enumerate()
         .map(|(k, name)| column(name).or_else(|| column(&format!("u{}", k + 1))))

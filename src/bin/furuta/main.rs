@@ -160,7 +160,9 @@ pub fn main() -> ExitCode {
         Command::List => list::run(),
         Command::Show(a) if check::is_file(&a.model) => check::show(a.model.as_ref(), a.format),
         Command::Show(a) => show::run(&a.model, a.format),
-        Command::Eval(a) if check::is_file(&a.model) => eval::run_file(a.model.as_ref(), a.jacobian),
+        Command::Eval(a) if check::is_file(&a.model) => {
+            eval::run_file(a.model.as_ref(), a.jacobian)
+        }
         Command::Eval(a) => eval::run(&a.model, a.jacobian),
         Command::Demo => demo::run(),
         Command::Simulate(a) => simulate::run(&a),
