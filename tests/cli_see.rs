@@ -477,8 +477,7 @@ fn simulate_file_runs_like_the_compiled_model() {
     // The file's own checks: an unknown parameter, the wrong number of inputs.
     let f = file.to_str().unwrap();
     let base = [
-        "simulate", f, "--q0", "1,0,0,-1", "--qdot0", "0,0,0,0", "--dt", "0.01", "--steps",
-        "2",
+        "simulate", f, "--q0", "1,0,0,-1", "--qdot0", "0,0,0,0", "--dt", "0.01", "--steps", "2",
     ];
     assert_usage(
         &furuta(&[&base[..], &["--params", "m9=1"]].concat()),
