@@ -121,7 +121,7 @@ impl Info {
         let names = |v: &[String]| -> &'static [&'static str] {
             Box::leak(
                 v.iter()
-                    .map(|s| leak(s))
+                    .map(|s| leak(s.as_str()))
                     .collect::<Vec<_>>()
                     .into_boxed_slice(),
             )
