@@ -43,8 +43,13 @@ fn sup(base: &str, s: &str) -> String {
     format!("<msup>{base}{s}</msup>")
 }
 
+/// A fence that stretches to its contents (with a math font; the page asks for one).
+fn fence(s: &str) -> String {
+    format!("<mo fence=\"true\" stretchy=\"true\">{s}</mo>")
+}
+
 fn paren(s: &str) -> String {
-    row(&[mo("("), s.to_string(), mo(")")])
+    row(&[fence("("), s.to_string(), fence(")")])
 }
 
 const GREEK: [(&str, char); 22] = [
@@ -265,9 +270,9 @@ impl Printer<'_> {
             })
             .collect();
         row(&[
-            mo("["),
+            fence("["),
             format!("<mtable>{}</mtable>", rows.concat()),
-            mo("]"),
+            fence("]"),
         ])
     }
 }
@@ -517,7 +522,7 @@ h2 { font-size: 1.25em; border-bottom: 1px solid #d8d8d0; padding-bottom: 0.2em;
 p.what { font-size: 1.1em; margin: 0.2em 0; }
 p.meta { color: #555; margin-top: 0.2em; }
 .eq { overflow-x: auto; padding: 0.35em 0; }
-math { font-size: 1.2em; }
-math[display=block] { text-align: left; margin: 0.2em 0 0.2em 1em; }
+math { font-size: 1.2em; font-family: 'STIX Two Math', 'Latin Modern Math', 'DejaVu Math TeX Gyre', \
+'Cambria Math', math; }
 mtd { padding: 0.15em 0.6em; }
 ";
