@@ -121,8 +121,8 @@ pub struct Interpreted {
     tapes: Tapes,
 }
 
-/// The first paragraph of doc comments, as one line.
-fn doc_line(attrs: &[syn::Attribute]) -> String {
+/// The lines of doc comments, trimmed (as the generated `ParameterInfo::doc` has them).
+fn doc_lines(attrs: &[syn::Attribute]) -> Vec<String> {
     let mut lines = Vec::new();
     for a in attrs {
         if let syn::Meta::NameValue(nv) = &a.meta {
@@ -138,6 +138,11 @@ fn doc_line(attrs: &[syn::Attribute]) -> String {
         }
     }
     lines
+}
+
+/// The first paragraph of doc comments, as one line.
+fn doc_line(attrs: &[syn::Attribute]) -> String {
+    doc_lines(attrs)
         .iter()
         .take_while(|l| !l.is_empty())
         .cloned()
@@ -345,7 +350,7 @@ impl Interpreted {
                     name: p.name.to_string(),
                     kind: p.kind,
                     default: p.default,
-                    doc: doc_line(&p.docs),
+                    doc: doc_lines(&p.docs).join("\n"),
                 })
                 .collect(),
             derived: m.derived.clone(),
