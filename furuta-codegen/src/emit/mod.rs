@@ -2,6 +2,7 @@
 //! and its `Model` implementation.
 
 mod fallback;
+pub mod mathml;
 pub mod names;
 pub mod rust;
 pub mod text;

@@ -24,7 +24,7 @@ use nalgebra::SVector;
 use super::sphere::{slice_dot, slice_norm};
 use super::{check_point, check_tangent as tangent_rule, PointError, State};
 use super::{TANGENCY_TOLERANCE, UNIT_TOLERANCE};
-use crate::model::{Manifold, Model, ParameterKind};
+use crate::model::{Manifold, Model, ParameterInfo, ParameterKind};
 
 /// Initial states farther than this from the manifold (per link: `| |q_i| − 1 |`, and
 /// `|q̂_iᵀ q̇_i| / max(1, |q̇_i|)` on the normalised link) are refused by [`initial_state`];
@@ -216,14 +216,32 @@ pub fn set_parameter<M, const NQ: usize, const NU: usize>(
 where
     M: Model<NQ, NU, Scalar = f64>,
 {
-    let Some(index) = M::PARAMETERS.iter().position(|p| p.name == name) else {
-        let known: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    set_parameter_among(model, M::PARAMETERS, model_name, name, value)
+}
+
+/// [`set_parameter`] with the model's parameters given, for a model whose parameter list is not
+/// its `PARAMETERS` constant (a model file interpreted at run time).
+///
+/// # Errors
+/// An unknown name, a value its kind refuses, or an index the model does not have.
+pub fn set_parameter_among<M, const NQ: usize, const NU: usize>(
+    model: &mut M,
+    parameters: &[ParameterInfo],
+    model_name: &str,
+    name: &str,
+    value: f64,
+) -> Result<(), String>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    let Some(index) = parameters.iter().position(|p| p.name == name) else {
+        let known: Vec<&str> = parameters.iter().map(|p| p.name).collect();
         return Err(format!(
             "unknown parameter '{name}' ({model_name} has {})",
             known.join(", ")
         ));
     };
-    let kind = M::PARAMETERS[index].kind;
+    let kind = parameters[index].kind;
     if !kind.accepts(value) {
         return Err(format!(
             "parameter {name} = {value} is not a valid {}",
