@@ -276,6 +276,33 @@ pub mod msg {
     pub fn nonpositive_mass(n: impl Display) -> String {
         format!("the mass of `{n}` is not positive with the default parameters")
     }
+
+    // The expansion limits (`crate::limits`): each message names its limit and why it exists.
+
+    /// The message for: too many tokens.
+    pub fn limit_tokens(limit: usize) -> String {
+        format!("the model is longer than the expansion limit of {limit} tokens (a limit that keeps the compiler's time and memory bounded); split it into smaller models or use definitions")
+    }
+    /// The message for: groups nested too deeply.
+    pub fn limit_nesting(limit: usize) -> String {
+        format!("brackets nest more than {limit} levels deep here, beyond the expansion limit that keeps the compiler's recursion bounded; name inner parts with `definitions`")
+    }
+    /// The message for: too many signs in a row.
+    pub fn limit_signs(limit: usize) -> String {
+        format!("more than {limit} `-` signs in a row, beyond the expansion limit that keeps the compiler's recursion bounded; two signs cancel")
+    }
+    /// The message for: an expression nested too deeply.
+    pub fn limit_depth(depth: usize, limit: usize) -> String {
+        format!("this expression nests {depth} operations deep, beyond the expansion limit of {limit} that keeps the compiler's recursion bounded; name parts of it with `definitions`")
+    }
+    /// The message for: too many links.
+    pub fn limit_links(n: usize, limit: usize) -> String {
+        format!("the model declares {n} links, more than the expansion limit of {limit}: the derivation's time and memory grow like the cube of the chain's length")
+    }
+    /// The message for: the derivation's work budget is spent.
+    pub fn limit_work(n: impl Display, limit: u64) -> String {
+        format!("deriving `{n}` needs more than {limit} products of polynomial terms, the expansion limit that keeps the compiler within seconds and a few hundred MB: the positions expand into too many terms; factor common parts out of sums, or use fewer links")
+    }
 }
 
 /// Superscript digits for messages (`R²`, `R³`).

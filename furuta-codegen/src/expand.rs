@@ -1,12 +1,12 @@
 //! The pipeline: parse → check → derive → emit, stopping at the first stage with errors.
 
-use crate::errors::Ctxt;
-use crate::{check, emit, mechanics, parse};
+use crate::errors::{msg, Ctxt};
+use crate::{check, emit, limits, mechanics, parse};
 use proc_macro2::TokenStream;
 
 /// Expands macro input into the generated items (or the errors and a fallback type).
 pub fn expand(input: TokenStream) -> TokenStream {
-    match run(input) {
+    match run(input, limits::MAX_TERM_PRODUCTS) {
         Ok((_, tokens)) => tokens,
         Err((fallback, e)) => emit::fallback(fallback.as_ref(), e),
     }
@@ -24,34 +24,55 @@ pub struct Derived {
     pub tokens: TokenStream,
     /// Operation counts of each generated method.
     pub ops: Vec<(String, emit::rust::Ops)>,
+    /// Products of polynomial terms the expansion used, out of
+    /// [`limits::MAX_TERM_PRODUCTS`].
+    pub work: u64,
 }
 
 /// Runs the whole pipeline on macro input (`<runtime path>; <model>`).
 pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
-    let (forms, tokens) = run(input).map_err(|(_, e)| e)?;
+    derive_within(input, limits::MAX_TERM_PRODUCTS)
+}
+
+/// [`derive`] with a budget of `products` polynomial term products instead of
+/// [`limits::MAX_TERM_PRODUCTS`] (the other limits of [`limits`] are fixed).
+///
+/// ```
+/// let input = |text: &str| -> proc_macro2::TokenStream { text.parse().unwrap() };
+/// let model = "::furuta_core; model P { parameters { m: mass = 1.0 } links { q: S1 }
+///     masses { bob: m at C * q } gravity 9.81; }";
+/// let work = furuta_codegen::derive(input(model)).unwrap().work;
+/// assert!(furuta_codegen::expand::derive_within(input(model), work).is_ok());
+/// let e = furuta_codegen::expand::derive_within(input(model), work - 1).err().unwrap();
+/// assert!(e.to_string().contains("products of polynomial terms"));
+/// ```
+pub fn derive_within(input: TokenStream, products: u64) -> Result<Derived, syn::Error> {
+    let (forms, tokens) = run(input, products).map_err(|(_, e)| e)?;
     Ok(Derived {
         text: forms.0,
         latex: forms.1,
         rust: emit::pretty(&tokens),
         tokens,
         ops: forms.2,
+        work: forms.3,
     })
 }
 
-type Forms = (String, String, Vec<(String, emit::rust::Ops)>);
+type Forms = (String, String, Vec<(String, emit::rust::Ops)>, u64);
 type Failure = (Option<emit::Fallback>, syn::Error);
 
 // `syn::Error` is larger when proc-macro2 records line and column (the `furuta check` build).
 #[allow(clippy::result_large_err)]
-fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
-    let model = parse::parse_model(input.clone()).map_err(|e| {
-        let fallback = parse::parse_header(input).map(|(vis, name)| emit::Fallback {
+fn run(input: TokenStream, products: u64) -> Result<(Forms, TokenStream), Failure> {
+    let header = |input: TokenStream| {
+        parse::parse_header(input).map(|(vis, name)| emit::Fallback {
             vis,
             name,
             params: Vec::new(),
-        });
-        (fallback, e)
-    })?;
+        })
+    };
+    limits::check_tokens(&input).map_err(|e| (header(input.clone()), e))?;
+    let model = parse::parse_model(input.clone()).map_err(|e| (header(input), e))?;
     let mut params: Vec<syn::Ident> = Vec::new();
     for (_, s) in &model.sections {
         if let parse::ast::Section::Parameters(ps) = s {
@@ -68,8 +89,21 @@ fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
         params,
     };
     let name = Some(fallback);
+    limits::check_model(&model).map_err(|e| (name.clone(), e))?;
+    let model_name = model.name.clone();
+    let budget = limits::Budget::start(products);
+    let spent = |budget: &limits::Budget| {
+        let e = syn::Error::new(
+            model_name.span(),
+            msg::limit_work(&model_name, products),
+        );
+        budget.spent().then(|| (name.clone(), e))
+    };
     let mut cx = Ctxt::new();
     let checked = check::check(model, &mut cx);
+    if let Some(e) = spent(&budget) {
+        return Err(e);
+    }
     cx.check().map_err(|e| (name.clone(), e))?;
     let checked = checked.ok_or_else(|| {
         (
@@ -81,6 +115,9 @@ fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
         )
     })?;
     let mech = mechanics::derive(&checked, &mut cx);
+    if let Some(e) = spent(&budget) {
+        return Err(e);
+    }
     cx.check().map_err(|e| (name.clone(), e))?;
     let mech = mech.ok_or_else(|| {
         (
@@ -92,5 +129,9 @@ fn run(input: TokenStream) -> Result<(Forms, TokenStream), Failure> {
     let text = emit::text::render(&checked, &mech, &names, emit::text::Style::Text);
     let latex = emit::text::render(&checked, &mech, &names, emit::text::Style::Latex);
     let (tokens, ops) = emit::emit(&checked, &mech, &text, &latex);
-    Ok(((text, latex, ops), tokens))
+    if let Some(e) = spent(&budget) {
+        return Err(e);
+    }
+    let work = budget.used(products);
+    Ok(((text, latex, ops, work), tokens))
 }

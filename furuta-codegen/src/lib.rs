@@ -30,6 +30,7 @@ pub mod check;
 pub mod emit;
 pub mod errors;
 pub mod expand;
+pub mod limits;
 pub mod mechanics;
 pub mod parse;
 pub mod symbolic;

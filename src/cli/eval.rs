@@ -35,8 +35,19 @@ following lines are still answered; the exit status is then 1. Empty lines are s
 
 /// Answers every line of standard input for the model called `model`.
 pub fn run(model: &str, jacobian: bool) -> Result<(), Failure> {
-    let input = BufReader::with_capacity(1 << 16, io::stdin().lock());
     let output = io::BufWriter::new(io::stdout().lock());
+    answer_lines(model, io::stdin().lock(), output, jacobian)
+}
+
+/// Answers every line of `input` on `output` for the model called `model` (the loop of
+/// [`run`]; also the entry of the `eval` fuzz target).
+pub(crate) fn answer_lines<R: Read, W: Write>(
+    model: &str,
+    input: R,
+    output: W,
+    jacobian: bool,
+) -> Result<(), Failure> {
+    let input = BufReader::with_capacity(1 << 16, input);
     furuta::models::visit(
         model,
         Eval {

@@ -8,17 +8,17 @@
 mod animate;
 mod basin;
 mod check;
-mod control;
+pub(crate) mod control;
 mod demo;
-mod eval;
+pub(crate) mod eval;
 mod linearize;
 mod list;
 mod lqr;
 mod new;
 mod plot;
 mod show;
-mod simulate;
-mod state;
+pub(crate) mod simulate;
+pub(crate) mod state;
 
 use std::io::{self, Write};
 use std::process::ExitCode;

@@ -183,7 +183,7 @@ enum Span {
 }
 
 /// A comma-separated list of finite numbers.
-pub(super) fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
+pub(crate) fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
     text.split(',')
         .map(|s| {
             let s = s.trim();
@@ -198,7 +198,7 @@ pub(super) fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
 }
 
 /// `NAME=VALUE,...`.
-pub(super) fn parameter_list(text: &str) -> Result<Vec<(String, f64)>, Failure> {
+pub(crate) fn parameter_list(text: &str) -> Result<Vec<(String, f64)>, Failure> {
     text.split(',')
         .map(|item| {
             let Some((name, value)) = item.split_once('=') else {
@@ -221,7 +221,7 @@ pub(super) fn parameter_list(text: &str) -> Result<Vec<(String, f64)>, Failure> 
 }
 
 /// `WxH`.
-fn plot_size(text: &str) -> Result<(u32, u32), Failure> {
+pub(crate) fn plot_size(text: &str) -> Result<(u32, u32), Failure> {
     let bad = || {
         Failure::Usage(format!(
             "--plot-size {text}: expected WIDTHxHEIGHT in pixels, each 100 to 10000, e.g. 1000x700"
@@ -366,6 +366,43 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
         plot_kind: args.plot_kind,
     };
     furuta::models::visit(&args.model, sim).ok_or_else(|| unknown_model(&args.model))?
+}
+
+/// The checks of `simulate` that need the model, in order: the `--params` values set on
+/// `model`, the lengths of `--q0`, `--qdot0` and `--u` (default zero), and the initial state (see
+/// [`initial_state`]; its notes are pushed on `notes`). Returns the constant input and the state.
+pub(crate) fn start<M, const NQ: usize, const NU: usize>(
+    model: &mut M,
+    name: &str,
+    params: &[(String, f64)],
+    q0: &[f64],
+    qd0: &[f64],
+    u: Option<Vec<f64>>,
+    notes: &mut Vec<String>,
+) -> Result<(SVector<f64, NU>, State<NQ>), Failure>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    for (key, value) in params {
+        state::set_parameter(model, name, key, *value)
+            .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
+    }
+    let links = state::links(M::MANIFOLDS);
+    state::check_len("--q0", q0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+    state::check_len("--qdot0", qd0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+    let u = match u {
+        Some(u) if u.len() == NU => u,
+        Some(u) => {
+            return Err(Failure::Usage(format!(
+                "--u has {} values, {name} has {}",
+                u.len(),
+                state::torques_phrase(M::TORQUES)
+            )))
+        }
+        None => vec![0.0; NU],
+    };
+    let s0 = initial_state(M::MANIFOLDS, q0, qd0, &links, notes)?;
+    Ok((SVector::<f64, NU>::from_column_slice(&u), s0))
 }
 
 /// The initial state: as given when it is on the manifold to [`EXACT`], projected onto it (with
@@ -669,24 +706,17 @@ impl Visitor for Sim {
         M: Model<NQ, NU, Scalar = f64>,
     {
         let mut model = base;
-        for (key, value) in &self.params {
-            state::set_parameter(&mut model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
+        let mut notes = Vec::new();
+        let (u, s0) = start(
+            &mut model,
+            name,
+            &self.params,
+            &self.q0,
+            &self.qd0,
+            self.u.take(),
+            &mut notes,
+        )?;
         let links = state::links(M::MANIFOLDS);
-        state::check_len("--q0", &self.q0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
-        state::check_len("--qdot0", &self.qd0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
-        let u = match self.u.take() {
-            Some(u) if u.len() == NU => u,
-            Some(u) => {
-                return Err(Failure::Usage(format!(
-                    "--u has {} values, {name} has {}",
-                    u.len(),
-                    state::torques_phrase(M::TORQUES)
-                )))
-            }
-            None => vec![0.0; NU],
-        };
         // Friction and motors (their back-EMF) dissipate even without an input.
         let dissipative = M::PARAMETERS.iter().any(|p| {
             matches!(
@@ -694,7 +724,6 @@ impl Visitor for Sim {
                 furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
             )
         });
-        let u = SVector::<f64, NU>::from_column_slice(&u);
         let (law, mut control_text) = match self.controller {
             None => (Law::Constant(u), None),
             Some(kind) => {
@@ -739,8 +768,6 @@ impl Visitor for Sim {
             }
             u
         };
-        let mut notes = Vec::new();
-        let s0: State<NQ> = initial_state(M::MANIFOLDS, &self.q0, &self.qd0, &links, &mut notes)?;
         for note in &notes {
             let _ = writeln!(io::stderr(), "note: {note}");
         }

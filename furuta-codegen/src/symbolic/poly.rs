@@ -241,6 +241,10 @@ impl Poly {
 
     /// Product.
     pub fn mul(&self, other: &Poly) -> Poly {
+        // The expansion's work budget (`crate::limits`): zero once it is spent.
+        if !crate::limits::charge((self.terms.len() as u64) * (other.terms.len() as u64)) {
+            return Poly::zero();
+        }
         let mut out = Poly::zero();
         for (m1, c1) in &self.terms {
             for (m2, c2) in &other.terms {
@@ -252,6 +256,9 @@ impl Poly {
 
     /// Product with a monomial times a coefficient.
     pub fn mul_term(&self, m: &Monomial, k: &Coeff) -> Poly {
+        if !crate::limits::charge(self.terms.len() as u64) {
+            return Poly::zero();
+        }
         let mut out = Poly::zero();
         for (m1, c1) in &self.terms {
             out.add_term(m1.mul(m), c1 * k);
