@@ -301,7 +301,7 @@ pub mod msg {
     }
     /// The message for: the derivation's work budget is spent.
     pub fn limit_work(n: impl Display, limit: u64) -> String {
-        format!("deriving `{n}` needs more than {limit} products of polynomial terms, the expansion limit that keeps the compiler within seconds and a few hundred MB: the positions expand into too many terms; factor common parts out of sums, or use fewer links")
+        format!("deriving `{n}` needs more than {limit} polynomial term operations (products and sums of terms), the expansion limit that keeps the compiler within seconds and a few hundred MB: the positions expand into too many terms; factor common parts out of sums, or use fewer links")
     }
 }
 

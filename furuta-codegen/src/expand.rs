@@ -6,7 +6,7 @@ use proc_macro2::TokenStream;
 
 /// Expands macro input into the generated items (or the errors and a fallback type).
 pub fn expand(input: TokenStream) -> TokenStream {
-    match run(input, limits::MAX_TERM_PRODUCTS) {
+    match run(input, limits::MAX_TERM_OPS) {
         Ok((_, tokens)) => tokens,
         Err((fallback, e)) => emit::fallback(fallback.as_ref(), e),
     }
@@ -24,18 +24,18 @@ pub struct Derived {
     pub tokens: TokenStream,
     /// Operation counts of each generated method.
     pub ops: Vec<(String, emit::rust::Ops)>,
-    /// Products of polynomial terms the expansion used, out of
-    /// [`limits::MAX_TERM_PRODUCTS`].
+    /// Polynomial term operations the expansion used, out of
+    /// [`limits::MAX_TERM_OPS`].
     pub work: u64,
 }
 
 /// Runs the whole pipeline on macro input (`<runtime path>; <model>`).
 pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
-    derive_within(input, limits::MAX_TERM_PRODUCTS)
+    derive_within(input, limits::MAX_TERM_OPS)
 }
 
-/// [`derive`] with a budget of `products` polynomial term products instead of
-/// [`limits::MAX_TERM_PRODUCTS`] (the other limits of [`limits`] are fixed).
+/// [`derive`] with a budget of `ops` polynomial term operations instead of
+/// [`limits::MAX_TERM_OPS`] (the other limits of [`limits`] are fixed).
 ///
 /// ```
 /// let input = |text: &str| -> proc_macro2::TokenStream { text.parse().unwrap() };
@@ -44,10 +44,10 @@ pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
 /// let work = furuta_codegen::derive(input(model)).unwrap().work;
 /// assert!(furuta_codegen::expand::derive_within(input(model), work).is_ok());
 /// let e = furuta_codegen::expand::derive_within(input(model), work - 1).err().unwrap();
-/// assert!(e.to_string().contains("products of polynomial terms"));
+/// assert!(e.to_string().contains("polynomial term operations"));
 /// ```
-pub fn derive_within(input: TokenStream, products: u64) -> Result<Derived, syn::Error> {
-    let (forms, tokens) = run(input, products).map_err(|(_, e)| e)?;
+pub fn derive_within(input: TokenStream, ops: u64) -> Result<Derived, syn::Error> {
+    let (forms, tokens) = run(input, ops).map_err(|(_, e)| e)?;
     Ok(Derived {
         text: forms.0,
         latex: forms.1,
@@ -63,7 +63,7 @@ type Failure = (Option<emit::Fallback>, syn::Error);
 
 // `syn::Error` is larger when proc-macro2 records line and column (the `furuta check` build).
 #[allow(clippy::result_large_err)]
-fn run(input: TokenStream, products: u64) -> Result<(Forms, TokenStream), Failure> {
+fn run(input: TokenStream, limit: u64) -> Result<(Forms, TokenStream), Failure> {
     let header = |input: TokenStream| {
         parse::parse_header(input).map(|(vis, name)| emit::Fallback {
             vis,
@@ -91,11 +91,11 @@ fn run(input: TokenStream, products: u64) -> Result<(Forms, TokenStream), Failur
     let name = Some(fallback);
     limits::check_model(&model).map_err(|e| (name.clone(), e))?;
     let model_name = model.name.clone();
-    let budget = limits::Budget::start(products);
+    let budget = limits::Budget::start(limit);
     let spent = |budget: &limits::Budget| {
         let e = syn::Error::new(
             model_name.span(),
-            msg::limit_work(&model_name, products),
+            msg::limit_work(&model_name, limit),
         );
         budget.spent().then(|| (name.clone(), e))
     };
@@ -132,6 +132,6 @@ fn run(input: TokenStream, products: u64) -> Result<(Forms, TokenStream), Failur
     if let Some(e) = spent(&budget) {
         return Err(e);
     }
-    let work = budget.used(products);
+    let work = budget.used(limit);
     Ok(((text, latex, ops, work), tokens))
 }

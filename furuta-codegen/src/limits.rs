@@ -9,10 +9,10 @@
 //!    recursion;
 //! 2. on the parsed model: the depth of each expression ([`MAX_DEPTH`]), which bounds the
 //!    recursion of the checker and the lowering, and the number of links ([`MAX_LINKS`]);
-//! 3. during checking and derivation: a budget of products of polynomial terms
-//!    ([`MAX_TERM_PRODUCTS`]), charged by every polynomial product (`Poly::mul`); once spent,
-//!    products return zero, the stage ends quickly, and the pipeline reports the limit instead of
-//!    the stage's results.
+//! 3. during checking and derivation: a budget of polynomial term operations ([`MAX_TERM_OPS`]),
+//!    charged by every product (`|a|·|b|` for `a · b`) and every sum (`|a| + |b|`) of
+//!    polynomials before it is computed; once spent, these operations return zero, the stage
+//!    ends quickly, and the pipeline reports the limit instead of the stage's results.
 //!
 //! ```
 //! let tokens: proc_macro2::TokenStream =
@@ -37,11 +37,14 @@ pub const MAX_SIGNS: usize = 16;
 /// parenthesis) from an expression's top to a name or number. A sum of `n` terms is `n − 1`
 /// deep.
 pub const MAX_DEPTH: usize = 256;
-/// The most links of a chain (the benchmarks go to 12; expansion grows like the cube of it).
-pub const MAX_LINKS: usize = 16;
-/// The budget of products of polynomial terms for checking and deriving one model (the
-/// largest chains of the benchmarks, 12 links on S², need about a tenth of it).
-pub const MAX_TERM_PRODUCTS: u64 = 200_000_000;
+/// The most links of a chain: the benchmarks' chains go to 12. Expansion time grows faster than
+/// the square of the length; deriving a chain of 12 links on S² took 23 s on a busy two-core
+/// machine, one of 16 links 56 s (and 19 MB of Rust).
+pub const MAX_LINKS: usize = 12;
+/// The budget of polynomial term operations (term products and term copies of sums) for
+/// checking and deriving one model: about 1 s of symbolic work. The shipped models use
+/// 1.2·10³ to 5·10³, the benchmarks' chain of 12 links on S² 8.5·10⁵.
+pub const MAX_TERM_OPS: u64 = 10_000_000;
 
 /// Checks the macro's tokens: their number, the nesting of groups and the runs of `-` signs.
 /// Iterative, so that no input can overflow the stack here.
@@ -163,17 +166,17 @@ thread_local! {
     static SPENT: Cell<bool> = const { Cell::new(false) };
 }
 
-/// A budget of polynomial term products for the current thread, active while it lives.
+/// A budget of polynomial term operations for the current thread, active while it lives.
 pub struct Budget {
     previous: Option<u64>,
     previous_spent: bool,
 }
 
 impl Budget {
-    /// Starts a budget of `products` term products (the pipeline uses [`MAX_TERM_PRODUCTS`]).
-    pub fn start(products: u64) -> Budget {
+    /// Starts a budget of `ops` term operations (the pipeline uses [`MAX_TERM_OPS`]).
+    pub fn start(ops: u64) -> Budget {
         Budget {
-            previous: BUDGET.with(|b| b.replace(Some(products))),
+            previous: BUDGET.with(|b| b.replace(Some(ops))),
             previous_spent: SPENT.with(|s| s.replace(false)),
         }
     }
@@ -183,9 +186,9 @@ impl Budget {
         SPENT.with(Cell::get)
     }
 
-    /// Term products used so far out of `products`.
-    pub fn used(&self, products: u64) -> u64 {
-        products - BUDGET.with(Cell::get).unwrap_or(products)
+    /// Term operations used so far out of `ops`.
+    pub fn used(&self, ops: u64) -> u64 {
+        ops - BUDGET.with(Cell::get).unwrap_or(ops)
     }
 }
 
@@ -196,14 +199,14 @@ impl Drop for Budget {
     }
 }
 
-/// Charges `products` term products to the current budget; false (and the budget marked spent)
+/// Charges `ops` term operations to the current budget; false (and the budget marked spent)
 /// when they do not fit, in which case the caller returns a zero result instead of computing.
-pub fn charge(products: u64) -> bool {
+pub fn charge(ops: u64) -> bool {
     BUDGET.with(|b| match b.get() {
         None => true,
         Some(_) if SPENT.with(Cell::get) => false,
-        Some(left) if products <= left => {
-            b.set(Some(left - products));
+        Some(left) if ops <= left => {
+            b.set(Some(left - ops));
             true
         }
         Some(_) => {
@@ -243,7 +246,7 @@ mod tests {
         let t = tokens(CONVENTIONAL);
         assert!(check_tokens(&t).is_ok());
         let d = derive(t).expect("derives");
-        assert!(d.work > 0 && d.work < MAX_TERM_PRODUCTS / 1000, "{}", d.work);
+        assert!(d.work > 0 && d.work < MAX_TERM_OPS / 1000, "{}", d.work);
     }
 
     #[test]
@@ -283,7 +286,8 @@ mod tests {
         );
         let (m, line, column) = refusal(&text);
         assert!(m.contains("nest more than 32 levels"), "{m}");
-        let opening = text.find("((").unwrap() + MAX_NESTING - 2 - 1;
+        // The model's braces and the section's are levels 1 and 2: the 31st parenthesis is level 33.
+        let opening = text.find("((").unwrap() + MAX_NESTING - 2;
         assert_eq!((line, column), (1, opening));
     }
 
@@ -352,8 +356,8 @@ mod tests {
         assert!(check_model(&parsed).is_ok());
         let text = model(MAX_LINKS + 1);
         let (m, line, column) = refusal(&text);
-        assert!(m.contains("declares 17 links, more than the expansion limit of 16"), "{m}");
-        assert_eq!((line, column), (1, text.find("q17").unwrap()));
+        assert!(m.contains("declares 13 links, more than the expansion limit of 12"), "{m}");
+        assert_eq!((line, column), (1, text.find("q13").unwrap()));
     }
 
     #[test]
@@ -365,7 +369,7 @@ mod tests {
         let e = derive_within(tokens(text), work - 1).err().expect("one product short");
         let m = e.to_string();
         assert!(
-            m.contains(&format!("deriving `Conventional` needs more than {} products", work - 1)),
+            m.contains(&format!("deriving `Conventional` needs more than {} polynomial term operations", work - 1)),
             "{m}"
         );
         // At the model's name.
@@ -384,7 +388,7 @@ mod tests {
     fn a_blow_up_is_refused_at_once() {
         // d4 = (p1 + … + p30)^4 has C(33, 4) = 40920 terms; d4 * d4 would need 40920² ≈ 1.7·10⁹
         // term products, beyond the budget, and is refused before it starts. The work before it
-        // is about 30² + 465·30 + 4960·30 ≈ 1.65·10⁵ products.
+        // is about 30² + 465·30 + 4960·30 ≈ 1.65·10⁵ products (and the sums of `d1`).
         let params: Vec<String> = (1..=30).map(|k| format!("p{k}: real = 1.0")).collect();
         let sum: Vec<String> = (1..=30).map(|k| format!("p{k}")).collect();
         let text = format!(
@@ -396,6 +400,6 @@ mod tests {
         );
         let (m, _, _) = refusal(&text);
         assert!(m.contains("deriving `Big` needs more than"), "{m}");
-        assert!(m.contains("products of polynomial terms"), "{m}");
+        assert!(m.contains("polynomial term operations"), "{m}");
     }
 }

@@ -74,6 +74,11 @@ impl Visitor for Start {
     }
 }
 
+/// An optional flag: absent when its line is empty.
+fn opt(s: &str) -> Option<&str> {
+    (!s.is_empty()).then_some(s)
+}
+
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -100,7 +105,6 @@ fuzz_target!(|data: &[u8]| {
     if let Some((w, h)) = usage(plot_size(size)) {
         assert!((100..=10_000).contains(&w) && (100..=10_000).contains(&h));
     }
-    let opt = |s: &'static str| (!s.is_empty()).then_some(s);
     let _ = usage(cli::control::Weights::parse(opt(wq), opt(wr)));
     if let (Some(q0), Some(qd0), Some(params), Some(u)) = (q0, qd0, params, u) {
         furuta::models::visit(entry.name, Start { q0, qd0, u, params }).expect("a shipped model");

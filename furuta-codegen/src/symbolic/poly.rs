@@ -208,6 +208,9 @@ impl Poly {
 
     /// Sum.
     pub fn add(&self, other: &Poly) -> Poly {
+        if !crate::limits::charge((self.terms.len() + other.terms.len()) as u64) {
+            return Poly::zero();
+        }
         let mut out = self.clone();
         for (m, c) in &other.terms {
             out.add_term(m.clone(), c.clone());
@@ -217,6 +220,9 @@ impl Poly {
 
     /// Difference.
     pub fn sub(&self, other: &Poly) -> Poly {
+        if !crate::limits::charge((self.terms.len() + other.terms.len()) as u64) {
+            return Poly::zero();
+        }
         let mut out = self.clone();
         for (m, c) in &other.terms {
             out.add_term(m.clone(), -c.clone());

@@ -59,7 +59,10 @@ pub fn reduce_sphere(p: &Poly, link: &LinkSyms, lead: usize) -> Poly {
         }
         let base = m.with_degree(x, e % 2);
         let r = power_cache(&rest, e / 2, &mut cache);
-        out = out.add(&r.mul_term(&base, c));
+        // Accumulated in place: `out = out.add(…)` would copy `out` per term (quadratic).
+        for (m2, c2) in r.mul_term(&base, c).terms() {
+            out.add_term(m2.clone(), c2.clone());
+        }
     }
     out
 }
@@ -84,7 +87,10 @@ pub fn reduce_tangent(p: &Poly, link: &LinkSyms, lead: usize) -> Poly {
         }
         let base = m.with_degree(x, ex - k).with_degree(xd, ed - k);
         let r = power_cache(&rest, k, &mut cache);
-        out = out.add(&r.mul_term(&base, c));
+        // Accumulated in place: `out = out.add(…)` would copy `out` per term (quadratic).
+        for (m2, c2) in r.mul_term(&base, c).terms() {
+            out.add_term(m2.clone(), c2.clone());
+        }
     }
     out
 }
