@@ -11,6 +11,11 @@
 use libfuzzer_sys::fuzz_target;
 use std::str::FromStr;
 
+/// The first 2000 characters, for messages.
+fn head(s: &str) -> String {
+    s.chars().take(2000).collect()
+}
+
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -21,15 +26,15 @@ fuzz_target!(|data: &[u8]| {
     match furuta_codegen::derive(tokens.clone()) {
         Ok(d) => {
             if let Err(e) = syn::parse2::<syn::File>(d.tokens.clone()) {
-                panic!("the generated items do not parse as Rust: {e}\n{}", d.rust);
+                panic!("the generated items do not parse as Rust: {e}\n{}", head(&d.rust));
             }
-            assert!(d.rust.contains("pub fn forward_dynamics"), "{}", d.rust);
+            assert!(d.rust.contains("pub fn forward_dynamics"), "{}", head(&d.rust));
         }
         Err(e) => {
             assert!(!e.to_string().is_empty(), "an error without a message");
             let out = furuta_codegen::expand(tokens);
             if let Err(e) = syn::parse2::<syn::File>(out.clone()) {
-                panic!("the macro's error output does not parse as Rust: {e}\n{out}");
+                panic!("the macro's error output does not parse as Rust: {e}\n{}", head(&out.to_string()));
             }
         }
     }

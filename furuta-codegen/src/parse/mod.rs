@@ -57,6 +57,31 @@ pub fn parse_header(input: TokenStream) -> Option<(Visibility, Ident)> {
     syn::parse::Parser::parse2(header, input).ok()
 }
 
+/// True when `tokens` is a path `(::)? name (:: name)*` (a name may be `$crate`), which the
+/// emitted code prefixes to the runtime's items.
+fn is_path(tokens: &TokenStream) -> bool {
+    let tts: Vec<TokenTree> = tokens.clone().into_iter().collect();
+    let colons = |i: usize| {
+        matches!((tts.get(i), tts.get(i + 1)),
+            (Some(TokenTree::Punct(a)), Some(TokenTree::Punct(b)))
+                if a.as_char() == ':' && a.spacing() == proc_macro2::Spacing::Joint && b.as_char() == ':')
+    };
+    let mut i = if colons(0) { 2 } else { 0 };
+    loop {
+        if !matches!(tts.get(i), Some(TokenTree::Ident(_))) {
+            return false;
+        }
+        i += 1;
+        if i == tts.len() {
+            return true;
+        }
+        if !colons(i) {
+            return false;
+        }
+        i += 2;
+    }
+}
+
 impl Parse for Model {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         // The runtime path arrives first, ended by `;` (inserted by `furuta_core::pendulum!`).
@@ -71,6 +96,12 @@ impl Parse for Model {
             }
             let tt: TokenTree = input.parse()?;
             krate.extend(std::iter::once(tt));
+        }
+        if !is_path(&krate) {
+            return Err(syn::Error::new_spanned(
+                &krate,
+                "expected the runtime path (such as `::furuta_core`) before `;`",
+            ));
         }
         let attrs = input.call(Attribute::parse_outer)?;
         let vis: Visibility = input.parse()?;
