@@ -93,10 +93,7 @@ fn run(input: TokenStream, limit: u64) -> Result<(Forms, TokenStream), Failure> 
     let model_name = model.name.clone();
     let budget = limits::Budget::start(limit);
     let spent = |budget: &limits::Budget| {
-        let e = syn::Error::new(
-            model_name.span(),
-            msg::limit_work(&model_name, limit),
-        );
+        let e = syn::Error::new(model_name.span(), msg::limit_work(&model_name, limit));
         budget.spent().then(|| (name.clone(), e))
     };
     let mut cx = Ctxt::new();

@@ -9,9 +9,10 @@
 //!    recursion;
 //! 2. on the parsed model: the depth of each expression ([`MAX_DEPTH`]), which bounds the
 //!    recursion of the checker and the lowering, and the number of links ([`MAX_LINKS`]);
-//! 3. during checking and derivation: a budget of polynomial term operations ([`MAX_TERM_OPS`]),
-//!    charged by every product (`|a|·|b|` for `a · b`) and every sum (`|a| + |b|`) of
-//!    polynomials before it is computed; once spent, these operations return zero, the stage
+//! 3. during checking, derivation and emission: a budget of polynomial term operations
+//!    ([`MAX_TERM_OPS`]), charged by every product (`|a|·|b|` for `a · b`) and every sum
+//!    (`|a| + |b|`) of polynomials before it is computed, and by each level of the factoring
+//!    into the expression graph (`|p|`); once spent, these operations return zero, the stage
 //!    ends quickly, and the pipeline reports the limit instead of the stage's results.
 //!
 //! ```
@@ -356,7 +357,10 @@ mod tests {
         assert!(check_model(&parsed).is_ok());
         let text = model(MAX_LINKS + 1);
         let (m, line, column) = refusal(&text);
-        assert!(m.contains("declares 13 links, more than the expansion limit of 12"), "{m}");
+        assert!(
+            m.contains("declares 13 links, more than the expansion limit of 12"),
+            "{m}"
+        );
         assert_eq!((line, column), (1, text.find("q13").unwrap()));
     }
 
@@ -366,10 +370,15 @@ mod tests {
         let d = derive_within(tokens(CONVENTIONAL), work).expect("fits exactly");
         assert_eq!(d.work, work);
         let text = CONVENTIONAL;
-        let e = derive_within(tokens(text), work - 1).err().expect("one product short");
+        let e = derive_within(tokens(text), work - 1)
+            .err()
+            .expect("one product short");
         let m = e.to_string();
         assert!(
-            m.contains(&format!("deriving `Conventional` needs more than {} polynomial term operations", work - 1)),
+            m.contains(&format!(
+                "deriving `Conventional` needs more than {} polynomial term operations",
+                work - 1
+            )),
             "{m}"
         );
         // At the model's name.

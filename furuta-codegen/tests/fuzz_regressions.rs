@@ -35,6 +35,9 @@ fn a_runtime_path_that_is_no_path_is_refused() {
     }
     for path in ["", "::", "a::", "::a:b", "a b", "a::::b", "1", "a::(b)"] {
         let e = holds(&format!("{path};{body}")).err().expect("refused");
-        assert!(e.to_string().contains("expected the runtime path"), "{path}: {e}");
+        assert!(
+            e.to_string().contains("expected the runtime path"),
+            "{path}: {e}"
+        );
     }
 }

@@ -26,15 +26,25 @@ fuzz_target!(|data: &[u8]| {
     match furuta_codegen::derive(tokens.clone()) {
         Ok(d) => {
             if let Err(e) = syn::parse2::<syn::File>(d.tokens.clone()) {
-                panic!("the generated items do not parse as Rust: {e}\n{}", head(&d.rust));
+                panic!(
+                    "the generated items do not parse as Rust: {e}\n{}",
+                    head(&d.rust)
+                );
             }
-            assert!(d.rust.contains("pub fn forward_dynamics"), "{}", head(&d.rust));
+            assert!(
+                d.rust.contains("pub fn forward_dynamics"),
+                "{}",
+                head(&d.rust)
+            );
         }
         Err(e) => {
             assert!(!e.to_string().is_empty(), "an error without a message");
             let out = furuta_codegen::expand(tokens);
             if let Err(e) = syn::parse2::<syn::File>(out.clone()) {
-                panic!("the macro's error output does not parse as Rust: {e}\n{}", head(&out.to_string()));
+                panic!(
+                    "the macro's error output does not parse as Rust: {e}\n{}",
+                    head(&out.to_string())
+                );
             }
         }
     }

@@ -69,7 +69,10 @@ impl Visitor for Start {
             off += n;
         }
         for note in notes {
-            assert!(note.starts_with("q0 ") || note.starts_with("qdot0 "), "{note}");
+            assert!(
+                note.starts_with("q0 ") || note.starts_with("qdot0 "),
+                "{note}"
+            );
         }
     }
 }
@@ -88,8 +91,15 @@ fuzz_target!(|data: &[u8]| {
     let pick = lines.next().and_then(|l| l.bytes().next()).unwrap_or(0);
     let entry = &models[pick as usize % models.len()];
     let mut field = || lines.next().unwrap_or("");
-    let (q0, qd0, params, u, size, wq, wr) =
-        (field(), field(), field(), field(), field(), field(), field());
+    let (q0, qd0, params, u, size, wq, wr) = (
+        field(),
+        field(),
+        field(),
+        field(),
+        field(),
+        field(),
+        field(),
+    );
     let q0 = usage(numbers("q0", q0));
     let qd0 = usage(numbers("qdot0", qd0));
     let params = if params.is_empty() {

@@ -76,7 +76,8 @@ fn divide(p: &Poly, c: &Coeff, m: &Monomial) -> Poly {
 
 /// Builds `p` into `g`, factored; returns its id.
 pub fn build(g: &mut Graph, p: &Poly) -> Id {
-    if p.is_zero() {
+    // The expansion's work budget (`crate::limits`): each level visits the terms once.
+    if p.is_zero() || !crate::limits::charge(p.len() as u64) {
         return g.num(Coeff::zero());
     }
     if p.len() == 1 {
