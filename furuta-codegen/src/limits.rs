@@ -43,9 +43,10 @@ pub const MAX_DEPTH: usize = 256;
 /// machine, one of 16 links 56 s (and 19 MB of Rust).
 pub const MAX_LINKS: usize = 12;
 /// The budget of polynomial term operations (term products and term copies of sums) for
-/// checking and deriving one model: about 1 s of symbolic work. The shipped models use
-/// 1.2·10³ to 5·10³, the benchmarks' chain of 12 links on S² 8.5·10⁵.
-pub const MAX_TERM_OPS: u64 = 10_000_000;
+/// checking, deriving and emitting one model: a few seconds of symbolic work (an operation
+/// costs about 2.7 µs on a busy two-core machine, so 10⁷ took 27 s there). The shipped models
+/// use 1.6·10³ to 6.1·10³, the benchmarks' chain of 12 links on S² 9.0·10⁵.
+pub const MAX_TERM_OPS: u64 = 2_000_000;
 
 /// Checks the macro's tokens: their number, the nesting of groups and the runs of `-` signs.
 /// Iterative, so that no input can overflow the stack here.
