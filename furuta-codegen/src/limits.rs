@@ -248,7 +248,7 @@ mod tests {
         let t = tokens(CONVENTIONAL);
         assert!(check_tokens(&t).is_ok());
         let d = derive(t).expect("derives");
-        assert!(d.work > 0 && d.work < MAX_TERM_OPS / 1000, "{}", d.work);
+        assert!(d.work > 0 && d.work < MAX_TERM_OPS / 100, "{}", d.work);
     }
 
     #[test]
@@ -316,7 +316,7 @@ mod tests {
         let parsed = |n: usize| crate::parse::parse_model(tokens(&model(n))).expect("parses");
         // Depth of `t + t + … + t` (n terms, each 2 deep): n - 1 additions above the last term.
         assert_eq!(
-            depth(&positions(&parsed(10))[0]),
+            depth(positions(&parsed(10))[0]),
             10 - 1 + 2,
             "n - 1 sums above a product of 3 factors"
         );

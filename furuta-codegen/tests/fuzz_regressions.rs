@@ -26,7 +26,7 @@ fn a_runtime_path_that_is_no_path_is_refused() {
     // Found by `dsl`: the tokens before `;` were pasted before every runtime item, so
     // `::furuta_core…:bbb;` derived into items that are not Rust.
     let text = include_str!("fuzz/dsl-runtime-path.txt");
-    let e = holds(text).err().expect("refused");
+    let e = holds(text).expect_err("refused");
     assert!(e.to_string().contains("expected the runtime path"), "{e}");
     // The same model with a path derives.
     let (_, body) = text.split_once(';').unwrap();
@@ -34,7 +34,7 @@ fn a_runtime_path_that_is_no_path_is_refused() {
         holds(&format!("{path};{body}")).expect("derives");
     }
     for path in ["", "::", "a::", "::a:b", "a b", "a::::b", "1", "a::(b)"] {
-        let e = holds(&format!("{path};{body}")).err().expect("refused");
+        let e = holds(&format!("{path};{body}")).expect_err("refused");
         assert!(
             e.to_string().contains("expected the runtime path"),
             "{path}: {e}"
