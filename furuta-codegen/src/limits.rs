@@ -28,9 +28,9 @@ use crate::parse::ast::{BodyRotation, Expr, Model, Section};
 use proc_macro2::{Span, TokenStream, TokenTree};
 use std::cell::Cell;
 
-/// The most tokens a `pendulum!` invocation may have (the largest shipped model has about 700).
+/// The most tokens a `pendulum!` invocation may have (the largest shipped model, `lab`, has about 400).
 pub const MAX_TOKENS: usize = 20_000;
-/// The deepest nesting of `( … )`, `[ … ]` and `{ … }` (the shipped models nest 5 deep).
+/// The deepest nesting of `( … )`, `[ … ]` and `{ … }` (the shipped models nest at most 4 deep).
 pub const MAX_NESTING: usize = 32;
 /// The longest run of `-` signs (each is one level of the parser's recursion).
 pub const MAX_SIGNS: usize = 16;
