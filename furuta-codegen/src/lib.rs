@@ -33,6 +33,7 @@ pub mod emit;
 pub mod errors;
 pub mod expand;
 pub mod interpret;
+pub mod limits;
 pub mod mechanics;
 pub mod parse;
 pub mod symbolic;

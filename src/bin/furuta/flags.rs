@@ -38,6 +38,11 @@ impl ParamsArg {
 pub struct Params(Vec<(String, f64)>);
 
 impl Params {
+    /// The `NAME=VALUE` pairs, in the order given.
+    pub fn list(&self) -> &[(String, f64)] {
+        &self.0
+    }
+
     /// Sets each parameter on `model` (called `name` in messages), with the library's checks of
     /// names and values.
     pub fn apply<M, const NQ: usize, const NU: usize>(
@@ -48,12 +53,24 @@ impl Params {
     where
         M: Model<NQ, NU, Scalar = f64>,
     {
-        for (key, value) in &self.0 {
-            state::set_parameter(model, name, key, *value)
-                .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
-        }
-        Ok(())
+        apply_parameters(model, name, &self.0)
     }
+}
+
+/// Sets each `NAME=VALUE` of `params` on `model` (called `name` in messages), as `--params` does.
+pub fn apply_parameters<M, const NQ: usize, const NU: usize>(
+    model: &mut M,
+    name: &str,
+    params: &[(String, f64)],
+) -> Result<(), Failure>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    for (key, value) in params {
+        state::set_parameter(model, name, key, *value)
+            .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
+    }
+    Ok(())
 }
 
 /// `--q` and `--r`, the diagonals of the LQR's weights.

@@ -13,19 +13,19 @@
 mod animate;
 mod basin;
 mod check;
-mod control;
+pub(crate) mod control;
 mod demo;
-mod eval;
-mod flags;
+pub(crate) mod eval;
+pub(crate) mod flags;
 mod linearize;
 mod list;
 mod lqr;
 mod new;
 mod plot;
 mod show;
-mod simulate;
-/// The library's checks of values given on the command line, with their messages.
-mod state;
+pub(crate) mod simulate;
+/// The library's checks of values given as text, and the metadata of the model a command runs.
+pub(crate) mod state;
 
 use std::io::{self, Write};
 use std::process::ExitCode;

@@ -308,7 +308,7 @@ impl Sim {
 }
 
 /// `WxH`.
-fn plot_size(text: &str) -> Result<(u32, u32), Failure> {
+pub(crate) fn plot_size(text: &str) -> Result<(u32, u32), Failure> {
     let bad = || {
         Failure::Usage(format!(
             "--plot-size {text}: expected WIDTHxHEIGHT in pixels, each 100 to 10000, e.g. 1000x700"

@@ -4,7 +4,7 @@
 //! state, the input law ([`law`]) and runs the integrator, [`sink`] writes what each state
 //! gives, and [`summary`] says how the run went.
 
-mod args;
+pub(crate) mod args;
 mod law;
 mod sink;
 mod summary;
@@ -27,6 +27,7 @@ pub use args::SimulateArgs;
 use args::{Schedule, Sim};
 use law::Law;
 use sink::Sink;
+use super::flags::apply_parameters;
 
 /// Runs `simulate` with `args`.
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
@@ -84,34 +85,43 @@ fn note(text: &str) {
     let _ = writeln!(io::stderr(), "note: {text}");
 }
 
-impl Sim {
-    /// The model with `--params` applied and the constant input `--u`, with `--q0`, `--qdot0`
-    /// and `--u` checked against the model's sizes.
-    fn configure<M, const NQ: usize, const NU: usize>(
-        &mut self,
-        name: &str,
-        mut model: M,
-    ) -> Result<(M, SVector<f64, NU>), Failure>
-    where
-        M: Model<NQ, NU, Scalar = f64>,
-    {
-        self.params.apply(&mut model, name)?;
-        state::check_len("--q0", &self.q0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
-        state::check_len("--qdot0", &self.qd0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
-        let u = match self.u.take() {
-            Some(u) if u.len() == NU => u,
-            Some(u) => {
-                return Err(Failure::Usage(format!(
-                    "--u has {} values, {name} has {}",
-                    u.len(),
-                    state::torques_phrase(state::meta::<M, NQ, NU>().torques)
-                )))
-            }
-            None => vec![0.0; NU],
-        };
-        Ok((model, SVector::<f64, NU>::from_column_slice(&u)))
-    }
+/// The checks of `simulate` that need the model, in order: the `--params` values set on
+/// `model`, the lengths of `--q0`, `--qdot0` and `--u` (default zero), and the initial state
+/// ([`state::initial_state`]; its notes are pushed on `notes`). Returns the constant input and
+/// the state. (Also the entry of the `simulate` fuzz target.)
+pub(crate) fn start<M, const NQ: usize, const NU: usize>(
+    model: &mut M,
+    name: &str,
+    params: &[(String, f64)],
+    q0: &[f64],
+    qd0: &[f64],
+    u: Option<Vec<f64>>,
+    notes: &mut Vec<String>,
+) -> Result<(SVector<f64, NU>, State<NQ>), Failure>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    apply_parameters(model, name, params)?;
+    state::check_len("--q0", q0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+    state::check_len("--qdot0", qd0, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
+    let u = match u {
+        Some(u) if u.len() == NU => u,
+        Some(u) => {
+            return Err(Failure::Usage(format!(
+                "--u has {} values, {name} has {}",
+                u.len(),
+                state::torques_phrase(state::meta::<M, NQ, NU>().torques)
+            )))
+        }
+        None => vec![0.0; NU],
+    };
+    let (s0, found) =
+        state::initial_state(M::MANIFOLDS, q0, qd0, "--").map_err(Failure::Usage)?;
+    notes.extend(found);
+    Ok((SVector::<f64, NU>::from_column_slice(&u), s0))
+}
 
+impl Sim {
     /// Writes the plot of the run's samples, when asked for.
     fn draw<M, const NQ: usize, const NU: usize>(
         &self,
@@ -190,7 +200,17 @@ impl Sim {
     where
         M: Model<NQ, NU, Scalar = f64>,
     {
-        let (model, u) = self.configure(name, base)?;
+        let mut model = base;
+        let mut notes = Vec::new();
+        let (u, s0) = start(
+            &mut model,
+            name,
+            self.params.list(),
+            &self.q0,
+            &self.qd0,
+            self.u.take(),
+            &mut notes,
+        )?;
         let links = state::links(M::MANIFOLDS);
         // Friction and motors (their back-EMF) dissipate even without an input.
         let dissipative = state::meta::<M, NQ, NU>().parameters.iter().any(|p| {
@@ -220,8 +240,6 @@ impl Sim {
             }
             u
         };
-        let (s0, notes): (State<NQ>, _) =
-            state::initial_state(M::MANIFOLDS, &self.q0, &self.qd0, "--").map_err(Failure::Usage)?;
         for text in &notes {
             note(text);
         }
