@@ -56,5 +56,11 @@ pub fn set_parameter<M, const NQ: usize, const NU: usize>(
 where
     M: Model<NQ, NU, Scalar = f64>,
 {
-    set_parameter_among(model, meta::<M, NQ, NU>().parameters, model_name, name, value)
+    set_parameter_among(
+        model,
+        meta::<M, NQ, NU>().parameters,
+        model_name,
+        name,
+        value,
+    )
 }

@@ -20,6 +20,7 @@ use furuta::state::State;
 use furuta::{IntegrateError, Model};
 
 use super::animate::{self, Frame};
+use super::flags::apply_parameters;
 use super::plot;
 use super::state::{self, Link};
 use super::{unknown_model, Failure};
@@ -27,7 +28,6 @@ pub use args::SimulateArgs;
 use args::{Schedule, Sim};
 use law::Law;
 use sink::Sink;
-use super::flags::apply_parameters;
 
 /// Runs `simulate` with `args`.
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
@@ -115,8 +115,7 @@ where
         }
         None => vec![0.0; NU],
     };
-    let (s0, found) =
-        state::initial_state(M::MANIFOLDS, q0, qd0, "--").map_err(Failure::Usage)?;
+    let (s0, found) = state::initial_state(M::MANIFOLDS, q0, qd0, "--").map_err(Failure::Usage)?;
     notes.extend(found);
     Ok((SVector::<f64, NU>::from_column_slice(&u), s0))
 }
