@@ -245,6 +245,12 @@ fn check_reports_the_compile_fail_cases_as_the_macro_does() {
     {
         let rs = stderr_file.with_extension("rs");
         let expected_text = std::fs::read_to_string(stderr_file).unwrap();
+        // A model file holds one model; a case with several `pendulum!` invocations is the
+        // macro's business only.
+        let source = std::fs::read_to_string(&rs).unwrap();
+        if source.matches("pendulum!").count() > 1 {
+            continue;
+        }
         // Errors with a rustc code (E0…) come from code using the model, not from the compiler.
         if expected_text.contains("error[E") {
             continue;

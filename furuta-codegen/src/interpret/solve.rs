@@ -1,6 +1,6 @@
-//! The LDLᵀ factorisation and solve of the reduced system `A w = c`, step for step as the emitter
-//! unrolls them: the same fill-reducing elimination order, the same structural zeros skipped,
-//! the same operations in the same order.
+//! The factorisation and solve of the reduced system `A w = c`, step for step as the emitter
+//! unrolls them: Cramer's rule for a 2 × 2 system, otherwise an LDLᵀ with the same fill-reducing
+//! elimination order, the same structural zeros skipped, the same operations in the same order.
 
 use std::collections::BTreeSet;
 
@@ -32,9 +32,29 @@ impl Pattern {
         &self.order
     }
 
-    /// Factorises `P A Pᵀ = L D Lᵀ`; `a[i][j]` (`j ≤ i`) holds the lower triangle, structural
-    /// zeros being `None`.
-    pub fn factorise(&self, a: &[Vec<Option<f64>>]) -> Ldl {
+    /// Factorises `A` as the emitter does; `a[i][j]` (`j ≤ i`) holds the lower triangle,
+    /// structural zeros being `None`.
+    pub fn factorise(&self, a: &[Vec<Option<f64>>]) -> Factorisation {
+        if let [r0, r1] = a {
+            if let (Some(a00), Some(a11)) = (r0[0], r1[1]) {
+                let a10 = r1[0];
+                let det = match a10 {
+                    Some(a10) => a00 * a11 - a10 * a10,
+                    None => a00 * a11,
+                };
+                return Factorisation::Cramer {
+                    a00,
+                    a10,
+                    a11,
+                    inv_det: 1.0 / det,
+                };
+            }
+        }
+        Factorisation::Ldl(self.ldl(a))
+    }
+
+    /// Factorises `P A Pᵀ = L D Lᵀ`.
+    fn ldl(&self, a: &[Vec<Option<f64>>]) -> Ldl {
         let n = self.len();
         let order = &self.order;
         let at = |i: usize, j: usize| a[order[i].max(order[j])][order[i].min(order[j])];
@@ -104,6 +124,53 @@ fn elimination_order(nonzero: &[Vec<bool>]) -> Vec<usize> {
     order
 }
 
+/// A factorisation of the reduced matrix, as the emitter unrolls it.
+#[derive(Clone, Debug)]
+pub enum Factorisation {
+    /// `A⁻¹ = adj(A) / det A` for a 2 × 2 system with both diagonal entries nonzero.
+    Cramer {
+        /// `A₀₀`.
+        a00: f64,
+        /// `A₁₀`, `None` when structurally zero.
+        a10: Option<f64>,
+        /// `A₁₁`.
+        a11: f64,
+        /// `1 / (A₀₀ A₁₁ − A₁₀²)`.
+        inv_det: f64,
+    },
+    /// `P A Pᵀ = L D Lᵀ`.
+    Ldl(Ldl),
+}
+
+impl Factorisation {
+    /// Solves `A x = rhs` (`None` entries are structural zeros); the result is `None` where it is
+    /// structurally zero.
+    pub fn solve(&self, rhs: &[Option<f64>]) -> Vec<Option<f64>> {
+        match self {
+            Factorisation::Ldl(l) => l.solve(rhs),
+            Factorisation::Cramer {
+                a00,
+                a10,
+                a11,
+                inv_det,
+            } => {
+                // `x0 = (a11 r0 − a10 r1) / det`, `x1 = (a00 r1 − a10 r0) / det`.
+                let row = |diag: f64, own: Option<f64>, other: Option<f64>| {
+                    let off = a10.zip(other).map(|(a, r)| a * r);
+                    let num = match (own.map(|r| diag * r), off) {
+                        (Some(p), Some(q)) => Some(p - q),
+                        (Some(p), None) => Some(p),
+                        (None, Some(q)) => Some(-q),
+                        (None, None) => None,
+                    };
+                    num.map(|n| n * inv_det)
+                };
+                vec![row(*a11, rhs[0], rhs[1]), row(*a00, rhs[1], rhs[0])]
+            }
+        }
+    }
+}
+
 /// A factorisation `P A Pᵀ = L D Lᵀ`.
 #[derive(Clone, Debug)]
 pub struct Ldl {
@@ -157,5 +224,21 @@ mod tests {
         assert!((x[2] - 2.0).abs() < 1e-15);
         // The decoupled unknown goes first (degree 0).
         assert_eq!(p.order(), &[2, 0, 1]);
+    }
+
+    #[test]
+    fn a_two_by_two_system_is_solved_by_cramers_rule() {
+        // A = [[4, 1], [1, 3]]: the residual of the solution vanishes, with and without A₁₀.
+        let p = Pattern::new(vec![vec![true], vec![true, true]]);
+        let a = vec![vec![Some(4.0)], vec![Some(1.0), Some(3.0)]];
+        let f = p.factorise(&a);
+        assert!(matches!(f, Factorisation::Cramer { .. }));
+        let x = f.solve(&[Some(1.0), Some(2.0)]);
+        let (x0, x1) = (x[0].unwrap(), x[1].unwrap());
+        assert!((4.0 * x0 + x1 - 1.0).abs() < 1e-15 && (x0 + 3.0 * x1 - 2.0).abs() < 1e-15);
+        // A structurally zero right-hand side entry and a diagonal matrix.
+        let p = Pattern::new(vec![vec![true], vec![false, true]]);
+        let f = p.factorise(&[vec![Some(2.0)], vec![None, Some(5.0)]]);
+        assert_eq!(f.solve(&[None, Some(10.0)]), vec![None, Some(2.0)]);
     }
 }
