@@ -3,23 +3,18 @@
 
 use furuta_core::control::{care, lqr, ControlError, RESIDUAL_TOL};
 use furuta_core::nalgebra::DMatrix;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 
-/// xorshift64*: deterministic, dependency-free.
-struct Rng(u64);
+/// The seeded generator of the tests and benchmarks (`rand`'s ChaCha8, as in `tests/common`).
+struct Rng(ChaCha8Rng);
 
 impl Rng {
     fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (x >> 11) as f64 / (1u64 << 53) as f64
+        Rng(ChaCha8Rng::seed_from_u64(seed))
     }
     fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.unit()
+        a + (b - a) * self.0.random::<f64>()
     }
     fn matrix(&mut self, r: usize, c: usize, s: f64) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| self.range(-s, s))
@@ -30,7 +25,9 @@ fn m(r: usize, c: usize, v: &[f64]) -> DMatrix<f64> {
     DMatrix::from_row_slice(r, c, v)
 }
 
-fn riccati_residual(
+/// The backward error of `S`, computed here apart from the solver:
+/// `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖ / (‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖)`.
+fn backward_error(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
@@ -38,7 +35,8 @@ fn riccati_residual(
     s: &DMatrix<f64>,
 ) -> f64 {
     let r_inv = r.clone().try_inverse().unwrap();
-    (a.transpose() * s + s * a - s * b * r_inv * b.transpose() * s + q).norm()
+    let (ats, sa, sgs) = (a.transpose() * s, s * a, s * b * r_inv * b.transpose() * s);
+    (&ats + &sa - &sgs + q).norm() / (ats.norm() + sa.norm() + sgs.norm() + q.norm())
 }
 
 #[test]
@@ -100,6 +98,8 @@ fn double_integrator_closed_form() {
 fn random_stabilizable_systems() {
     let mut rng = Rng::new(7);
     let mut unstable_open_loop = 0;
+    let mut worst: f64 = 0.0;
+    let mut ill_conditioned = 0;
     for trial in 0..200 {
         let n = 1 + trial % 8;
         let mi = 1 + (trial / 8) % 3;
@@ -110,20 +110,58 @@ fn random_stabilizable_systems() {
         let rr = rng.matrix(mi, mi, 1.0);
         let r = rr.transpose() * &rr + DMatrix::identity(mi, mi) * 0.1;
         let l = lqr(&a, &b, &q, &r).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
-        let res = riccati_residual(&a, &b, &q, &r, &l.s);
-        assert!(res <= RESIDUAL_TOL * l.s.norm(), "trial {trial}: {res:e}");
+        let err = backward_error(&a, &b, &q, &r, &l.s);
+        assert!(err <= RESIDUAL_TOL, "trial {trial}: {err:e}");
+        // The reported backward error is this one (both are round-off at the last few ulps).
+        assert!(
+            (err - l.relative_residual).abs()
+                <= 0.5 * err.max(l.relative_residual) + 8.0 * f64::EPSILON,
+            "trial {trial}: {err:e} vs {:e}",
+            l.relative_residual
+        );
+        worst = worst.max(err);
+        if err > 1e-13 {
+            // An ill-conditioned system: the error must be that of rounding the exact S to f64,
+            // i.e. no larger than what a one-ulp change of each entry of S gives.
+            let mut ulp = Rng::new(trial as u64);
+            let mut p = l.s.clone();
+            for i in 0..n {
+                for j in 0..=i {
+                    p[(i, j)] *= 1.0 + f64::EPSILON * ulp.range(-1.0, 1.0);
+                    p[(j, i)] = p[(i, j)];
+                }
+            }
+            let floor = backward_error(&a, &b, &q, &r, &p);
+            assert!(
+                err <= 2.0 * floor,
+                "trial {trial}: {err:e}, rounding S gives {floor:e}"
+            );
+            ill_conditioned += 1;
+        }
+        // Stabilizing: A − BK, formed here, is Hurwitz.
+        let k = r.clone().try_inverse().unwrap() * b.transpose() * &l.s;
+        assert!(
+            (&a - &b * &k)
+                .complex_eigenvalues()
+                .iter()
+                .all(|z| z.re < 0.0),
+            "trial {trial}"
+        );
         assert!(l.closed_loop_eigenvalues.iter().all(|z| z.re < 0.0));
         assert!((&l.s - l.s.transpose()).norm() <= 1e-14 * l.s.norm());
         let min = l.s.clone().symmetric_eigen().eigenvalues.min();
         assert!(min > 0.0, "trial {trial}: S has eigenvalue {min}");
-        // K = R⁻¹BᵀS and the closed loop spectrum is that of A − BK.
-        let k = r.clone().try_inverse().unwrap() * b.transpose() * &l.s;
+        // K = R⁻¹BᵀS.
         assert!((&k - &l.k).norm() <= 1e-10 * k.norm().max(1.0));
         if a.complex_eigenvalues().iter().any(|z| z.re > 0.0) {
             unstable_open_loop += 1;
         }
     }
     assert!(unstable_open_loop > 100, "{unstable_open_loop}");
+    // Most systems are well conditioned: the worst one is the nearly uncontrollable one
+    // (docs/control.md), the rest reach a few ulps.
+    eprintln!("worst backward error {worst:e}, {ill_conditioned} systems above 1e-13");
+    assert!(ill_conditioned >= 1);
 }
 
 #[test]

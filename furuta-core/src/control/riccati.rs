@@ -15,7 +15,9 @@ use nalgebra::{Complex, DMatrix};
 const SYMMETRY_TOL: f64 = 1e-10;
 /// Relative tolerance of the PBH rank test and of the sign of eigenvalues.
 const PBH_TOL: f64 = 1e-8;
-/// Residual the solution must reach, relative to `‖S‖` (Frobenius).
+/// Backward error the solution must reach: `‖Res(S)‖ / (‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖)`
+/// (Frobenius), `Res(S) = AᵀS + SA − SBR⁻¹BᵀS + Q`. Rounding the exact `S` to `f64` alone can
+/// leave a few 10⁻¹¹ on nearly uncontrollable systems (see docs/control.md).
 pub const RESIDUAL_TOL: f64 = 1e-10;
 /// Iterations of the sign function at most.
 const SIGN_ITERATIONS: usize = 100;
@@ -85,7 +87,7 @@ pub enum ControlError {
     },
     /// The iteration did not reach a solution accurate to round-off.
     NoConvergence {
-        /// `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖ / ‖S‖` reached.
+        /// The backward error reached ([`RESIDUAL_TOL`]).
         relative_residual: f64,
     },
 }
@@ -208,7 +210,8 @@ pub struct Lqr {
     pub s: DMatrix<f64>,
     /// Eigenvalues of `A − BK`, sorted by real part then imaginary part.
     pub closed_loop_eigenvalues: Vec<Complex<f64>>,
-    /// `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖ / ‖S‖` (Frobenius) of the returned `S`.
+    /// The backward error of the returned `S`: `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖` relative to
+    /// `‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖` (Frobenius; at most [`RESIDUAL_TOL`]).
     pub relative_residual: f64,
 }
 
@@ -233,7 +236,7 @@ pub fn lqr(
     let closed = a - b * &k;
     let mut eig: Vec<Complex<f64>> = closed.complex_eigenvalues().iter().copied().collect();
     sort_eigenvalues(&mut eig);
-    let relative_residual = residual(a, b, q, &r_inv, &s).norm() / s.norm().max(f64::MIN_POSITIVE);
+    let relative_residual = backward_error(a, b, q, &r_inv, &s);
     Ok(Lqr {
         k,
         s,
@@ -305,33 +308,34 @@ pub fn care(
     let d = balance(a, b, q, r);
     let (at, bt, qt) = scaled(a, b, q, &d);
     let r_inv = spd_inverse(r);
-    let st = sign_solution(&at, &bt, &qt, &r_inv)?;
-    let mut s = DMatrix::from_fn(n, n, |i, j| st[(i, j)] / (d[i] * d[j]));
-    symmetrize(&mut s);
+    let mut st = sign_solution(&at, &bt, &qt, &r_inv)?;
 
-    // Newton–Kleinman: (A − BK)ᵀ ΔS + ΔS (A − BK) = −Res(S), with K = R⁻¹BᵀS.
-    let mut res = residual(a, b, q, &r_inv, &s).norm();
+    // Newton–Kleinman on the balanced copy: (Ã − B̃K̃)ᵀ ΔS + ΔS (Ã − B̃K̃) = −Res(S̃),
+    // K̃ = R⁻¹B̃ᵀS̃, while the backward error shrinks.
+    let mut err = backward_error(&at, &bt, &qt, &r_inv, &st);
     for _ in 0..REFINEMENTS {
-        if res <= 0.1 * RESIDUAL_TOL * s.norm() {
+        if err <= 4.0 * f64::EPSILON {
             break;
         }
-        let k = &r_inv * b.transpose() * &s;
-        let closed = a - b * &k;
-        let rhs = -residual(a, b, q, &r_inv, &s);
+        let k = &r_inv * bt.transpose() * &st;
+        let closed = &at - &bt * &k;
+        let rhs = -residual(&at, &bt, &qt, &r_inv, &st);
         let Some(delta) = lyapunov(&closed, &rhs) else {
             break;
         };
-        let mut next = &s + delta;
+        let mut next = &st + delta;
         symmetrize(&mut next);
-        let next_res = residual(a, b, q, &r_inv, &next).norm();
-        if next_res.is_finite() && next_res < res {
-            s = next;
-            res = next_res;
+        let next_err = backward_error(&at, &bt, &qt, &r_inv, &next);
+        if next_err.is_finite() && next_err < err {
+            st = next;
+            err = next_err;
         } else {
             break;
         }
     }
-    let relative = res / s.norm().max(f64::MIN_POSITIVE);
+    let mut s = DMatrix::from_fn(n, n, |i, j| st[(i, j)] / (d[i] * d[j]));
+    symmetrize(&mut s);
+    let relative = backward_error(a, b, q, &r_inv, &s);
     let k = &r_inv * b.transpose() * &s;
     let stable = (a - b * &k)
         .complex_eigenvalues()
@@ -398,6 +402,28 @@ fn spd_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     };
     symmetrize(&mut inv);
     inv
+}
+
+/// The backward error of `S`: `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖ / (‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖)`
+/// (Frobenius), zero for `S = 0` and `Q = 0`.
+fn backward_error(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r_inv: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+) -> f64 {
+    let sb = s * b;
+    let ats = a.transpose() * s;
+    let sa = s * a;
+    let sgs = &sb * r_inv * sb.transpose();
+    let scale = ats.norm() + sa.norm() + sgs.norm() + q.norm();
+    let res = (ats + sa - sgs + q).norm();
+    if scale == 0.0 {
+        0.0
+    } else {
+        res / scale
+    }
 }
 
 /// `AᵀS + SA − SBR⁻¹BᵀS + Q`.
@@ -657,7 +683,7 @@ mod tests {
         let d = balance(&a, &b, &q, &r);
         assert!(d.iter().any(|&x| x != 1.0));
         let s = care(&a, &b, &q, &r).unwrap();
-        let res = residual(&a, &b, &q, &spd_inverse(&r), &s).norm();
-        assert!(res <= RESIDUAL_TOL * s.norm(), "{res:e} vs {:e}", s.norm());
+        let err = backward_error(&a, &b, &q, &spd_inverse(&r), &s);
+        assert!(err <= RESIDUAL_TOL, "{err:e}");
     }
 }
