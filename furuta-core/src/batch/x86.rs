@@ -237,29 +237,14 @@ struct Plan<const N: usize>;
 
 impl<const N: usize> Plan<N> {
     /// Component `i` of the packed lanes: element `i + N k` of the block of 8 states.
-    const PACK: [[Step; MAX_STEPS]; N] = {
-        let mut out = [[Step {
-            reg: 0,
-            next: 0,
-            mask: 0,
-            idx: [0; 8],
-        }; MAX_STEPS]; N];
-        let mut i = 0;
-        while i < N {
-            let mut wanted = [0; 8];
-            let mut k = 0;
-            while k < 8 {
-                wanted[k] = i + N * k;
-                k += 1;
-            }
-            out[i] = steps(wanted, N);
-            i += 1;
-        }
-        out
-    };
+    const PACK: [[Step; MAX_STEPS]; N] = Self::table(false);
     /// Register `r` of the unpacked block: element `8 r + j` is component `(8 r + j) % N` of
     /// state `(8 r + j) / N`, lane `(8 r + j) / N` of packed register `(8 r + j) % N`.
-    const UNPACK: [[Step; MAX_STEPS]; N] = {
+    const UNPACK: [[Step; MAX_STEPS]; N] = Self::table(true);
+
+    /// The steps of each of the `N` output registers: lane `k` of register `r` takes element
+    /// `r + N k` (packing) or `((8 r + k) % N) · 8 + (8 r + k) / N` (unpacking) of the input.
+    const fn table(unpack: bool) -> [[Step; MAX_STEPS]; N] {
         let mut out = [[Step {
             reg: 0,
             next: 0,
@@ -269,17 +254,21 @@ impl<const N: usize> Plan<N> {
         let mut r = 0;
         while r < N {
             let mut wanted = [0; 8];
-            let mut j = 0;
-            while j < 8 {
-                let e = 8 * r + j;
-                wanted[j] = (e % N) * 8 + e / N;
-                j += 1;
+            let mut k = 0;
+            while k < 8 {
+                let e = 8 * r + k;
+                wanted[k] = if unpack {
+                    (e % N) * 8 + e / N
+                } else {
+                    r + N * k
+                };
+                k += 1;
             }
             out[r] = steps(wanted, N);
             r += 1;
         }
         out
-    };
+    }
 }
 
 /// Runs the steps of one output register over `regs`.

@@ -10,6 +10,7 @@ use furuta::{Model, WithScalar};
 use serde_json::{json, Value};
 
 use super::flags::{Params, ParamsArg};
+use super::json::{self, pairs, rows};
 use super::state;
 use super::{unknown_model, Failure};
 
@@ -85,20 +86,6 @@ struct Linearize {
     brackets: Option<usize>,
 }
 
-/// A matrix as nested row arrays (`-0` written as `0`).
-fn rows(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|r| Value::Array((0..m.ncols()).map(|c| json!(m[(r, c)] + 0.0)).collect()))
-            .collect(),
-    )
-}
-
-/// Complex numbers as `[re, im]` pairs.
-fn pairs(zs: &[Complex<f64>]) -> Value {
-    Value::Array(zs.iter().map(|z| json!([z.re, z.im])).collect())
-}
-
 /// An analysis error is a mistake in the arguments (a configuration that is not an equilibrium).
 fn analysis(e: AnalysisError) -> Failure {
     Failure::Usage(e.to_string())
@@ -128,17 +115,11 @@ impl Visitor for Linearize {
         let lin = eq.linearize(&model).map_err(analysis)?;
         let so = lin.second_order().map_err(analysis)?;
         let c = controllability(&lin.a, &lin.b);
-        let mut obj = json!({
-            "model": name,
-            "equilibrium": eq.kind.name(),
-            "at": eq.q.as_slice(),
-            "params": Value::Object(
-                M::PARAMETERS
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (p.name.to_string(), json!(model.parameter(i))))
-                    .collect()
-            ),
+        let mut obj = json::at_equilibrium(
+            name,
+            &eq,
+            &model,
+            json!({
             "coords": lin.coords,
             "mass": rows(&so.mass),
             "stiffness": rows(&so.stiffness),
@@ -152,7 +133,8 @@ impl Visitor for Linearize {
             "controllability_singular_values": c.singular_values,
             "controllable": c.controllable,
             "uncontrollable_modes": pairs(&c.uncontrollable_modes),
-        });
+            }),
+        );
         if let Some(k) = self.brackets {
             let max = max_depth(2 * M::DOF);
             if k > max {

@@ -10,6 +10,7 @@ use serde_json::{json, Value};
 
 use super::control::{self, At, Weights};
 use super::flags::{Params, ParamsArg, WeightArgs};
+use super::json::{self, pairs, rows};
 use super::{unknown_model, Failure};
 
 /// Arguments of `lqr`.
@@ -52,15 +53,6 @@ pub fn run(args: &LqrArgs) -> Result<(), Failure> {
         .map_err(Failure::stdout)
 }
 
-/// A matrix as rows of numbers.
-fn rows(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| Value::Array(m.row(i).iter().map(|&x| json!(x)).collect()))
-            .collect(),
-    )
-}
-
 impl Visitor for Job {
     type Output = Result<String, Failure>;
 
@@ -77,31 +69,21 @@ impl Visitor for Job {
         let (eq, lqr) = control::design(&model, name, &self.at, &self.weights)?;
         let design = lqr.lqr();
         let coords = lqr.coords();
-        let eig: Vec<Value> = design
-            .closed_loop_eigenvalues
-            .iter()
-            .map(|z| json!([z.re, z.im]))
-            .collect();
-        let value = json!({
-            "model": name,
-            "equilibrium": eq.kind.name(),
-            "at": eq.q.as_slice(),
-            "params": Value::Object(
-                M::PARAMETERS
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (p.name.to_string(), json!(model.parameter(i))))
-                    .collect()
-            ),
+        let value = json::at_equilibrium(
+            name,
+            &eq,
+            &model,
+            json!({
             "coords": coords,
             "state": control::state_names(&coords),
             "K": rows(&design.k),
             "S": rows(&design.s),
             "Q": rows(lqr.q_weight()),
             "R": rows(lqr.r_weight()),
-            "closed_loop_eigenvalues": eig,
+            "closed_loop_eigenvalues": pairs(&design.closed_loop_eigenvalues),
             "riccati_relative_residual": design.relative_residual,
-        });
+            }),
+        );
         serde_json::to_string(&value)
             .map_err(|e| Failure::Failed(format!("formatting the JSON: {e}")))
     }

@@ -17,6 +17,7 @@ mod control;
 mod demo;
 mod eval;
 mod flags;
+mod json;
 mod linearize;
 mod list;
 mod lqr;
