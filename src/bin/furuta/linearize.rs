@@ -3,15 +3,15 @@
 use std::io::{self, Write};
 
 use clap::Args;
-use furuta::analysis::{accessibility, controllability, max_depth, AnalysisError, Equilibrium};
+use furuta::analysis::{accessibility, controllability, max_depth, AnalysisError};
 use furuta::models::Visitor;
-use furuta::nalgebra::{Complex, DMatrix, SVector};
+use furuta::nalgebra::SVector;
 use furuta::{Model, WithScalar};
 use serde_json::{json, Value};
 
+use super::control::At;
 use super::flags::{Params, ParamsArg};
 use super::json::{self, pairs, rows};
-use super::state;
 use super::{unknown_model, Failure};
 
 /// Arguments of `linearize`.
@@ -31,39 +31,9 @@ pub struct LinearizeArgs {
     pub brackets: Option<usize>,
 }
 
-/// Where to linearize.
-enum At {
-    Inverted,
-    Hanging,
-    Given(Vec<f64>),
-}
-
-fn parse_at(text: &str) -> Result<At, Failure> {
-    match text.trim() {
-        "inverted" => Ok(At::Inverted),
-        "hanging" => Ok(At::Hanging),
-        t => match t.strip_prefix("q=") {
-            Some(list) => list
-                .split(',')
-                .map(|x| match x.trim().parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    _ => Err(Failure::Usage(format!(
-                        "--at {text}: '{}' is not a finite number",
-                        x.trim()
-                    ))),
-                })
-                .collect::<Result<Vec<f64>, Failure>>()
-                .map(At::Given),
-            None => Err(Failure::Usage(format!(
-                "--at {text}: expected inverted, hanging or q=A,B,…"
-            ))),
-        },
-    }
-}
-
 /// Runs `furuta linearize`.
 pub fn run(args: &LinearizeArgs) -> Result<(), Failure> {
-    let at = parse_at(&args.at)?;
+    let at = At::parse(&args.at)?;
     let params = args.params.parse()?;
     let value = furuta::models::visit(
         &args.model,
@@ -103,15 +73,7 @@ impl Visitor for Linearize {
         M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU>,
     {
         self.params.apply(&mut model, name)?;
-        let eq = match &self.at {
-            At::Inverted => Equilibrium::inverted(&model),
-            At::Hanging => Equilibrium::hanging(&model),
-            At::Given(q) => {
-                state::check_len("--at q", q, NQ, name, M::MANIFOLDS).map_err(Failure::Usage)?;
-                Equilibrium::given(&model, &SVector::<f64, NQ>::from_column_slice(q))
-            }
-        }
-        .map_err(analysis)?;
+        let eq = self.at.equilibrium(&model, name)?;
         let lin = eq.linearize(&model).map_err(analysis)?;
         let so = lin.second_order().map_err(analysis)?;
         let c = controllability(&lin.a, &lin.b);

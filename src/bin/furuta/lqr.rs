@@ -4,9 +4,8 @@ use std::io::{self, Write};
 
 use clap::Args;
 use furuta::models::Visitor;
-use furuta::nalgebra::DMatrix;
 use furuta::Model;
-use serde_json::{json, Value};
+use serde_json::json;
 
 use super::control::{self, At, Weights};
 use super::flags::{Params, ParamsArg, WeightArgs};
