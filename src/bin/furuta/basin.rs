@@ -19,7 +19,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use super::control::{self, At, Weights};
-use super::flags::{create, numbers, LimitArg, Params, ParamsArg, WeightArgs};
+use super::flags::{create, numbers, AtArg, LimitArg, Params, ParamsArg, WeightArgs};
 use super::plot::{self, DrawResult, Figure, ImageFormat};
 use super::{unknown_model, Failure};
 
@@ -53,14 +53,8 @@ pub struct BasinArgs {
     /// The controller.
     #[arg(long, value_enum)]
     pub controller: BasinController,
-    /// The equilibrium the LQR is designed at: `inverted`, `hanging`, or `q=A,B,...`.
-    #[arg(
-        long,
-        value_name = "inverted|hanging|q=...",
-        default_value = "inverted",
-        allow_hyphen_values = true
-    )]
-    pub at: String,
+    #[command(flatten)]
+    pub at: AtArg,
     /// Grid points per axis (N × N initial conditions).
     #[arg(long, value_name = "N", default_value_t = 50)]
     pub grid: usize,
@@ -190,7 +184,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         None => None,
     };
     let job = Job {
-        at: At::parse(&args.at)?,
+        at: args.at.parse()?,
         weights: args.weights.parse()?,
         params: args.params.parse()?,
         grid: args.grid,

@@ -9,7 +9,7 @@ use std::path::Path;
 use clap::Args;
 use furuta::Model;
 
-use super::control::Weights;
+use super::control::{At, Weights};
 use super::{state, Failure};
 
 /// `--params NAME=VALUE,...`.
@@ -53,6 +53,27 @@ impl Params {
                 .map_err(|e| Failure::Usage(format!("--params: {e}")))?;
         }
         Ok(())
+    }
+}
+
+/// `--at`, the equilibrium an LQR is designed at.
+#[derive(Clone, Debug, Default, Args)]
+pub struct AtArg {
+    /// The equilibrium the LQR is designed at: `inverted`, `hanging`, or `q=A,B,...` (ambient
+    /// components, link by link).
+    #[arg(
+        long,
+        value_name = "inverted|hanging|q=...",
+        default_value = "inverted",
+        allow_hyphen_values = true
+    )]
+    pub at: String,
+}
+
+impl AtArg {
+    /// The equilibrium named (checked against the model later).
+    pub fn parse(&self) -> Result<At, Failure> {
+        At::parse(&self.at)
     }
 }
 

@@ -8,7 +8,7 @@ use furuta::Model;
 use serde_json::json;
 
 use super::control::{self, At, Weights};
-use super::flags::{Params, ParamsArg, WeightArgs};
+use super::flags::{AtArg, Params, ParamsArg, WeightArgs};
 use super::json::{self, pairs, rows};
 use super::{unknown_model, Failure};
 
@@ -17,14 +17,8 @@ use super::{unknown_model, Failure};
 pub struct LqrArgs {
     /// The model (see `furuta list`).
     pub model: String,
-    /// The equilibrium: `inverted`, `hanging`, or `q=A,B,...` (ambient components, link by link).
-    #[arg(
-        long,
-        value_name = "inverted|hanging|q=...",
-        default_value = "inverted",
-        allow_hyphen_values = true
-    )]
-    pub at: String,
+    #[command(flatten)]
+    pub at: AtArg,
     #[command(flatten)]
     pub weights: WeightArgs,
     #[command(flatten)]
@@ -40,7 +34,7 @@ struct Job {
 /// Runs `lqr` with `args`.
 pub fn run(args: &LqrArgs) -> Result<(), Failure> {
     let job = Job {
-        at: At::parse(&args.at)?,
+        at: args.at.parse()?,
         weights: args.weights.parse()?,
         params: args.params.parse()?,
     };
