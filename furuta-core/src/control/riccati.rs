@@ -236,7 +236,7 @@ pub fn lqr(
     let closed = a - b * &k;
     let mut eig: Vec<Complex<f64>> = closed.complex_eigenvalues().iter().copied().collect();
     sort_eigenvalues(&mut eig);
-    let relative_residual = backward_error(a, b, q, &r_inv, &s);
+    let relative_residual = residual(a, b, q, &r_inv, &s).1;
     Ok(Lqr {
         k,
         s,
@@ -312,20 +312,20 @@ pub fn care(
 
     // Newton–Kleinman on the balanced copy: (Ã − B̃K̃)ᵀ ΔS + ΔS (Ã − B̃K̃) = −Res(S̃),
     // K̃ = R⁻¹B̃ᵀS̃, while the backward error shrinks.
-    let mut err = backward_error(&at, &bt, &qt, &r_inv, &st);
+    let mut err = residual(&at, &bt, &qt, &r_inv, &st).1;
     for _ in 0..REFINEMENTS {
         if err <= 4.0 * f64::EPSILON {
             break;
         }
         let k = &r_inv * bt.transpose() * &st;
         let closed = &at - &bt * &k;
-        let rhs = -residual(&at, &bt, &qt, &r_inv, &st);
+        let rhs = -residual(&at, &bt, &qt, &r_inv, &st).0;
         let Some(delta) = lyapunov(&closed, &rhs) else {
             break;
         };
         let mut next = &st + delta;
         symmetrize(&mut next);
-        let next_err = backward_error(&at, &bt, &qt, &r_inv, &next);
+        let next_err = residual(&at, &bt, &qt, &r_inv, &next).1;
         if next_err.is_finite() && next_err < err {
             st = next;
             err = next_err;
@@ -335,7 +335,7 @@ pub fn care(
     }
     let mut s = DMatrix::from_fn(n, n, |i, j| st[(i, j)] / (d[i] * d[j]));
     symmetrize(&mut s);
-    let relative = backward_error(a, b, q, &r_inv, &s);
+    let relative = residual(a, b, q, &r_inv, &s).1;
     let k = &r_inv * b.transpose() * &s;
     let stable = (a - b * &k)
         .complex_eigenvalues()
@@ -404,38 +404,27 @@ fn spd_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     inv
 }
 
-/// The backward error of `S`: `‖AᵀS + SA − SBR⁻¹BᵀS + Q‖ / (‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖)`
-/// (Frobenius), zero for `S = 0` and `Q = 0`.
-fn backward_error(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r_inv: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-) -> f64 {
-    let sb = s * b;
-    let ats = a.transpose() * s;
-    let sa = s * a;
-    let sgs = &sb * r_inv * sb.transpose();
-    let scale = ats.norm() + sa.norm() + sgs.norm() + q.norm();
-    let res = (ats + sa - sgs + q).norm();
-    if scale == 0.0 {
-        0.0
-    } else {
-        res / scale
-    }
-}
-
-/// `AᵀS + SA − SBR⁻¹BᵀS + Q`.
+/// `Res(S) = AᵀS + SA − SBR⁻¹BᵀS + Q` and the backward error of `S`,
+/// `‖Res(S)‖ / (‖AᵀS‖ + ‖SA‖ + ‖SBR⁻¹BᵀS‖ + ‖Q‖)` (Frobenius; zero when all four vanish).
 fn residual(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r_inv: &DMatrix<f64>,
     s: &DMatrix<f64>,
-) -> DMatrix<f64> {
+) -> (DMatrix<f64>, f64) {
     let sb = s * b;
-    a.transpose() * s + s * a - &sb * r_inv * sb.transpose() + q
+    let ats = a.transpose() * s;
+    let sa = s * a;
+    let sgs = &sb * r_inv * sb.transpose();
+    let scale = ats.norm() + sa.norm() + sgs.norm() + q.norm();
+    let res = ats + sa - sgs + q;
+    let error = if scale == 0.0 {
+        0.0
+    } else {
+        res.norm() / scale
+    };
+    (res, error)
 }
 
 /// The eigenvalues of `A` with `Re λ ≥ 0` at which `[A − λI, B]` loses rank.
@@ -683,7 +672,7 @@ mod tests {
         let d = balance(&a, &b, &q, &r);
         assert!(d.iter().any(|&x| x != 1.0));
         let s = care(&a, &b, &q, &r).unwrap();
-        let err = backward_error(&a, &b, &q, &spd_inverse(&r), &s);
+        let err = residual(&a, &b, &q, &spd_inverse(&r), &s).1;
         assert!(err <= RESIDUAL_TOL, "{err:e}");
     }
 }
