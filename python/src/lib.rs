@@ -27,7 +27,7 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyTuple};
 
-use input::{check_state, value_error, Layout, States, View};
+use input::{value_error, Layout, States, View};
 
 pyo3::create_exception!(
     furuta,
@@ -314,25 +314,22 @@ impl Visitor for ForwardDynamics<'_> {
     where
         M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
-        let links = state::links(M::MANIFOLDS);
-        let view = self.view;
-        rows::for_each_row(view.rows, NQ, self.out, |i, o| {
-            let (q, qd, u) = view.row(i, NQ, NU);
-            check_state(&links, q, qd, u)?;
-            let qdd = m.forward_dynamics(
-                &SVector::from_column_slice(q),
-                &SVector::from_column_slice(qd),
-                &SVector::from_column_slice(u),
-            );
-            if !qdd.iter().all(|x| x.is_finite()) {
-                return Err(format!(
-                    "the result is not finite (qddot = {}): the numbers are too large",
-                    state::vector(qdd.as_slice())
-                ));
-            }
-            o.copy_from_slice(qdd.as_slice());
-            Ok(())
-        })
+        self.view
+            .for_each_state(M::MANIFOLDS, (NQ, NU, NQ), self.out, |q, qd, u, o| {
+                let qdd = m.forward_dynamics(
+                    &SVector::from_column_slice(q),
+                    &SVector::from_column_slice(qd),
+                    &SVector::from_column_slice(u),
+                );
+                if !qdd.iter().all(|x| x.is_finite()) {
+                    return Err(format!(
+                        "the result is not finite (qddot = {}): the numbers are too large",
+                        state::vector(qdd.as_slice())
+                    ));
+                }
+                o.copy_from_slice(qdd.as_slice());
+                Ok(())
+            })
     }
 }
 
@@ -348,23 +345,20 @@ impl Visitor for Energy<'_> {
     where
         M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
-        let links = state::links(M::MANIFOLDS);
-        let view = self.view;
-        rows::for_each_row(view.rows, 1, self.out, |i, o| {
-            let (q, qd, u) = view.row(i, NQ, 0);
-            check_state(&links, q, qd, u)?;
-            let e = m.energy(
-                &SVector::from_column_slice(q),
-                &SVector::from_column_slice(qd),
-            );
-            if !e.is_finite() {
-                return Err(format!(
-                    "the result is not finite (energy = {e}): the numbers are too large"
-                ));
-            }
-            o[0] = e;
-            Ok(())
-        })
+        self.view
+            .for_each_state(M::MANIFOLDS, (NQ, 0, 1), self.out, |q, qd, _, o| {
+                let e = m.energy(
+                    &SVector::from_column_slice(q),
+                    &SVector::from_column_slice(qd),
+                );
+                if !e.is_finite() {
+                    return Err(format!(
+                        "the result is not finite (energy = {e}): the numbers are too large"
+                    ));
+                }
+                o[0] = e;
+                Ok(())
+            })
     }
 }
 
@@ -393,32 +387,29 @@ impl Visitor for Jacobian<'_> {
     where
         M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
-        let links = state::links(M::MANIFOLDS);
-        let view = self.view;
         let width = NQ + 2 * NQ * NQ + NQ * NU;
-        rows::for_each_row(view.rows, width, self.out, |i, o| {
-            let (q, qd, u) = view.row(i, NQ, NU);
-            check_state(&links, q, qd, u)?;
-            let j = m.forward_dynamics_jacobians(
-                &SVector::from_column_slice(q),
-                &SVector::from_column_slice(qd),
-                &SVector::from_column_slice(u),
-            );
-            let all = j
-                .qdd
-                .iter()
-                .chain(j.q.iter())
-                .chain(j.qd.iter())
-                .chain(j.u.iter());
-            if !all.clone().all(|x| x.is_finite()) {
-                return Err("the result is not finite: the numbers are too large".to_string());
-            }
-            o[..NQ].copy_from_slice(j.qdd.as_slice());
-            row_major(&j.q, &mut o[NQ..NQ + NQ * NQ]);
-            row_major(&j.qd, &mut o[NQ + NQ * NQ..NQ + 2 * NQ * NQ]);
-            row_major(&j.u, &mut o[NQ + 2 * NQ * NQ..]);
-            Ok(())
-        })
+        self.view
+            .for_each_state(M::MANIFOLDS, (NQ, NU, width), self.out, |q, qd, u, o| {
+                let j = m.forward_dynamics_jacobians(
+                    &SVector::from_column_slice(q),
+                    &SVector::from_column_slice(qd),
+                    &SVector::from_column_slice(u),
+                );
+                let all = j
+                    .qdd
+                    .iter()
+                    .chain(j.q.iter())
+                    .chain(j.qd.iter())
+                    .chain(j.u.iter());
+                if !all.clone().all(|x| x.is_finite()) {
+                    return Err("the result is not finite: the numbers are too large".to_string());
+                }
+                o[..NQ].copy_from_slice(j.qdd.as_slice());
+                row_major(&j.q, &mut o[NQ..NQ + NQ * NQ]);
+                row_major(&j.qd, &mut o[NQ + NQ * NQ..NQ + 2 * NQ * NQ]);
+                row_major(&j.u, &mut o[NQ + 2 * NQ * NQ..]);
+                Ok(())
+            })
     }
 }
 
