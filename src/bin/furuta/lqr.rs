@@ -4,12 +4,12 @@ use std::io::{self, Write};
 
 use clap::Args;
 use furuta::models::Visitor;
-use furuta::nalgebra::DMatrix;
 use furuta::Model;
-use serde_json::{json, Value};
+use serde_json::json;
 
 use super::control::{self, At, Weights};
-use super::flags::{Params, ParamsArg, WeightArgs};
+use super::flags::{AtArg, Params, ParamsArg, WeightArgs};
+use super::json::{self, pairs, rows};
 use super::{unknown_model, Failure};
 
 /// Arguments of `lqr`.
@@ -17,14 +17,8 @@ use super::{unknown_model, Failure};
 pub struct LqrArgs {
     /// The model (see `furuta list`).
     pub model: String,
-    /// The equilibrium: `inverted`, `hanging`, or `q=A,B,...` (ambient components, link by link).
-    #[arg(
-        long,
-        value_name = "inverted|hanging|q=...",
-        default_value = "inverted",
-        allow_hyphen_values = true
-    )]
-    pub at: String,
+    #[command(flatten)]
+    pub at: AtArg,
     #[command(flatten)]
     pub weights: WeightArgs,
     #[command(flatten)]
@@ -40,7 +34,7 @@ struct Job {
 /// Runs `lqr` with `args`.
 pub fn run(args: &LqrArgs) -> Result<(), Failure> {
     let job = Job {
-        at: At::parse(&args.at)?,
+        at: args.at.parse()?,
         weights: args.weights.parse()?,
         params: args.params.parse()?,
     };
@@ -50,15 +44,6 @@ pub fn run(args: &LqrArgs) -> Result<(), Failure> {
     writeln!(out, "{text}")
         .and_then(|()| out.flush())
         .map_err(Failure::stdout)
-}
-
-/// A matrix as rows of numbers.
-fn rows(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| Value::Array(m.row(i).iter().map(|&x| json!(x)).collect()))
-            .collect(),
-    )
 }
 
 impl Visitor for Job {
@@ -77,31 +62,21 @@ impl Visitor for Job {
         let (eq, lqr) = control::design(&model, name, &self.at, &self.weights)?;
         let design = lqr.lqr();
         let coords = lqr.coords();
-        let eig: Vec<Value> = design
-            .closed_loop_eigenvalues
-            .iter()
-            .map(|z| json!([z.re, z.im]))
-            .collect();
-        let value = json!({
-            "model": name,
-            "equilibrium": eq.kind.name(),
-            "at": eq.q.as_slice(),
-            "params": Value::Object(
-                M::PARAMETERS
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (p.name.to_string(), json!(model.parameter(i))))
-                    .collect()
-            ),
+        let value = json::at_equilibrium(
+            name,
+            &eq,
+            &model,
+            json!({
             "coords": coords,
             "state": control::state_names(&coords),
             "K": rows(&design.k),
             "S": rows(&design.s),
             "Q": rows(lqr.q_weight()),
             "R": rows(lqr.r_weight()),
-            "closed_loop_eigenvalues": eig,
+            "closed_loop_eigenvalues": pairs(&design.closed_loop_eigenvalues),
             "riccati_relative_residual": design.relative_residual,
-        });
+            }),
+        );
         serde_json::to_string(&value)
             .map_err(|e| Failure::Failed(format!("formatting the JSON: {e}")))
     }

@@ -17,6 +17,7 @@ pub(crate) mod control;
 mod demo;
 pub(crate) mod eval;
 pub(crate) mod flags;
+mod json;
 mod linearize;
 mod list;
 mod lqr;
