@@ -43,7 +43,9 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let s2 = args.next().as_deref() != Some("s1");
     for n in args.map(|a| a.parse::<usize>().expect("N is a number")) {
-        let src: proc_macro2::TokenStream = format!("::furuta; {}", chain(s2, n)).parse().expect("the chain tokenizes");
+        let src: proc_macro2::TokenStream = format!("::furuta; {}", chain(s2, n))
+            .parse()
+            .expect("the chain tokenizes");
         let t0 = Instant::now();
         let d = furuta_codegen::derive(src).expect("the chain derives");
         let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -59,7 +61,7 @@ fn main() {
                 .collect();
             sizes.push((name, end - i));
         }
-        sizes.sort_by(|a, b| b.1.cmp(&a.1));
+        sizes.sort_by_key(|b| std::cmp::Reverse(b.1));
         let top: Vec<String> = sizes
             .iter()
             .take(6)

@@ -229,7 +229,14 @@ fn inherent(sh: &Common, methods: &[rust::Method]) -> TokenStream {
 /// `BatchModel` for the `f64` model: the parameters broadcast to lanes and the lane methods the
 /// batch functions of `furuta_core::batch` call.
 fn batch_impl(sh: &Common) -> TokenStream {
-    let Common { m, krate, na, nq, nu, .. } = sh;
+    let Common {
+        m,
+        krate,
+        na,
+        nq,
+        nu,
+        ..
+    } = sh;
     let name = &m.name;
     let splat_fields: Vec<TokenStream> = if m.params.is_empty() {
         vec![quote!(__scalar: ::core::marker::PhantomData)]

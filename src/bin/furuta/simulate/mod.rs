@@ -186,7 +186,8 @@ impl Visitor for Sim {
             u
         };
         let (s0, notes): (State<NQ>, _) =
-            state::initial_state(M::MANIFOLDS, &self.q0, &self.qd0, "--").map_err(Failure::Usage)?;
+            state::initial_state(M::MANIFOLDS, &self.q0, &self.qd0, "--")
+                .map_err(Failure::Usage)?;
         for text in &notes {
             note(text);
         }
