@@ -87,6 +87,22 @@ fn force_inline(tokens: &TokenStream) -> TokenStream {
     out.into_iter().collect()
 }
 
+/// Above this many bytes of unformatted source, `GENERATED_RUST` holds the source as the
+/// tokens print it instead of pretty-printing it: formatting the straight-line bodies of long chains
+/// (2.7 MB for ten S² links) is a large part of the expansion. The shipped models stay far below.
+pub const PRETTY_MAX_BYTES: usize = 1 << 20;
+
+/// The source shown as `GENERATED_RUST`: pretty-printed up to [`PRETTY_MAX_BYTES`], else the
+/// tokens' own (unformatted, equally compilable) text.
+fn source_text(tokens: &TokenStream) -> String {
+    let raw = tokens.to_string();
+    if raw.len() > PRETTY_MAX_BYTES {
+        raw
+    } else {
+        pretty(tokens)
+    }
+}
+
 /// The pretty-printed source of a token stream (falls back to the raw tokens).
 pub fn pretty(tokens: &TokenStream) -> String {
     match syn::parse2::<syn::File>(tokens.clone()) {
@@ -165,7 +181,7 @@ pub fn emit(
     let inherent_impl = inherent(&sh, &methods);
     // The source users read names the runtime as `::furuta_core`, not the `$crate` it was
     // expanded with.
-    let generated = pretty(&with_runtime_path(
+    let generated = source_text(&with_runtime_path(
         inherent_impl.clone(),
         &m.krate,
         &quote!(::furuta_core),
