@@ -666,3 +666,32 @@ fn model_impl(sh: &Common) -> TokenStream {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{pretty, source_text, PRETTY_MAX_BYTES};
+    use proc_macro2::TokenStream;
+    use quote::{format_ident, quote};
+
+    /// A function of `n` `let`s.
+    fn lets(n: usize) -> TokenStream {
+        let ls = (0..n).map(|i| {
+            let x = format_ident!("x{i}");
+            quote!(let #x: f64 = 1.5 * y + 2.0;)
+        });
+        quote!(fn f(y: f64) { #(#ls)* })
+    }
+
+    #[test]
+    fn source_text_is_pretty_below_the_limit_and_the_same_tokens_above() {
+        let small = lets(10);
+        assert_eq!(source_text(&small), pretty(&small));
+        let big = lets(PRETTY_MAX_BYTES / 20);
+        let raw = big.to_string();
+        assert!(raw.len() > PRETTY_MAX_BYTES);
+        let text = source_text(&big);
+        assert_ne!(text, pretty(&big));
+        let back: syn::File = syn::parse_str(&text).expect("the unformatted source parses");
+        assert_eq!(quote!(#back).to_string(), raw);
+    }
+}
