@@ -5,8 +5,8 @@
 //! cargo run --release -p furuta-codegen --example chain_cost -- [s1|s2] N...
 //! ```
 //!
-//! The chain is the one of `tests/chains_file.rs`: `x_a = Σ_{k≤a} L_k r(q_k)`, a point mass at
-//! each joint end, gravity.
+//! The chain is that of `tests/chains_file.rs`, `x_a = Σ_{k≤a} L_k r(q_k)` with a point mass at
+//! each joint end and gravity, but with `m_k = 0.1 k`, `L_k = 0.9 − 0.05 k` so that n may exceed 8.
 use std::fmt::Write as _;
 use std::time::Instant;
 
