@@ -88,6 +88,22 @@ fn force_inline(tokens: &TokenStream) -> TokenStream {
     out.into_iter().collect()
 }
 
+/// Above this many bytes of unformatted source, `GENERATED_RUST` holds the source as the
+/// tokens print it instead of pretty-printing it: formatting the straight-line bodies of long chains
+/// (2.7 MB for ten S² links) is a large part of the expansion. The shipped models stay far below.
+pub const PRETTY_MAX_BYTES: usize = 1 << 20;
+
+/// The source shown as `GENERATED_RUST`: pretty-printed up to [`PRETTY_MAX_BYTES`], else the
+/// tokens' own (unformatted, equally compilable) text.
+fn source_text(tokens: &TokenStream) -> String {
+    let raw = tokens.to_string();
+    if raw.len() > PRETTY_MAX_BYTES {
+        raw
+    } else {
+        pretty(tokens)
+    }
+}
+
 /// The pretty-printed source of a token stream (falls back to the raw tokens).
 pub fn pretty(tokens: &TokenStream) -> String {
     match syn::parse2::<syn::File>(tokens.clone()) {
@@ -166,7 +182,7 @@ pub fn emit(
     let inherent_impl = inherent(&sh, &methods);
     // The source users read names the runtime as `::furuta_core`, not the `$crate` it was
     // expanded with.
-    let generated = pretty(&with_runtime_path(
+    let generated = source_text(&with_runtime_path(
         inherent_impl.clone(),
         &m.krate,
         &quote!(::furuta_core),
@@ -649,5 +665,34 @@ fn model_impl(sh: &Common) -> TokenStream {
             }
             #(#forwarded)*
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{pretty, source_text, PRETTY_MAX_BYTES};
+    use proc_macro2::TokenStream;
+    use quote::{format_ident, quote};
+
+    /// A function of `n` `let`s.
+    fn lets(n: usize) -> TokenStream {
+        let ls = (0..n).map(|i| {
+            let x = format_ident!("x{i}");
+            quote!(let #x: f64 = 1.5 * y + 2.0;)
+        });
+        quote!(fn f(y: f64) { #(#ls)* })
+    }
+
+    #[test]
+    fn source_text_is_pretty_below_the_limit_and_the_same_tokens_above() {
+        let small = lets(10);
+        assert_eq!(source_text(&small), pretty(&small));
+        let big = lets(PRETTY_MAX_BYTES / 20);
+        let raw = big.to_string();
+        assert!(raw.len() > PRETTY_MAX_BYTES);
+        let text = source_text(&big);
+        assert_ne!(text, pretty(&big));
+        let back: syn::File = syn::parse_str(&text).expect("the unformatted source parses");
+        assert_eq!(quote!(#back).to_string(), raw);
     }
 }
