@@ -37,7 +37,8 @@ pub fn parse_model(input: TokenStream) -> syn::Result<Model> {
 
 /// The runtime path, visibility and name of a model whose body may not parse (for the fallback
 /// type emitted with its errors); `None` when even the header `<path>; <attrs> <vis> model Name`
-/// does not.
+/// does not, or the runtime path is not a path (the fallback names the runtime's items through
+/// it).
 pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Ident)> {
     let header = |input: ParseStream| -> syn::Result<(TokenStream, Visibility, Ident)> {
         let mut krate = TokenStream::new();
@@ -45,6 +46,9 @@ pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Iden
             krate.extend([input.parse::<TokenTree>()?]);
         }
         input.parse::<Token![;]>()?;
+        if !is_path(&krate) {
+            return Err(input.error(msg::expected_runtime_path()));
+        }
         input.call(Attribute::parse_outer)?;
         let vis: Visibility = input.parse()?;
         input.parse::<kw::model>()?;
