@@ -33,7 +33,18 @@ fn a_runtime_path_that_is_no_path_is_refused() {
     for path in ["::furuta_core", "furuta_core", "::a::b"] {
         holds(&format!("{path};{body}")).expect("derives");
     }
-    for path in ["", "::", "a::", "::a:b", "a b", "a::::b", "1", "a::(b)"] {
+    for path in [
+        "",
+        "::",
+        "a::",
+        "::a:b",
+        "a b",
+        "a::::b",
+        "1",
+        "a::(b)",
+        "impl::furuta_core",
+        "::a::fn",
+    ] {
         let e = holds(&format!("{path};{body}")).expect_err("refused");
         assert!(
             e.to_string().contains("expected the runtime path"),

@@ -65,9 +65,18 @@ pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Iden
     syn::parse::Parser::parse2(header, input).ok()
 }
 
-/// True when `tokens` is a path `(::)? name (:: name)*` (a name may be `$crate`), which the
-/// emitted code prefixes to the runtime's items.
+/// True when `tokens` is a path `(::)? name (:: name)*` (a name may be `$crate`, `crate`,
+/// `self` or `super`, but no other keyword), which the emitted code prefixes to the runtime's
+/// items.
 fn is_path(tokens: &TokenStream) -> bool {
+    let segment = |t: Option<&TokenTree>| match t {
+        Some(TokenTree::Ident(id)) => {
+            let s = id.to_string();
+            matches!(s.as_str(), "$crate" | "crate" | "self" | "super")
+                || syn::parse2::<Ident>(quote::quote!(#id)).is_ok()
+        }
+        _ => false,
+    };
     let tts: Vec<TokenTree> = tokens.clone().into_iter().collect();
     let colons = |i: usize| {
         matches!((tts.get(i), tts.get(i + 1)),
@@ -76,7 +85,7 @@ fn is_path(tokens: &TokenStream) -> bool {
     };
     let mut i = if colons(0) { 2 } else { 0 };
     loop {
-        if !matches!(tts.get(i), Some(TokenTree::Ident(_))) {
+        if !segment(tts.get(i)) {
             return false;
         }
         i += 1;
