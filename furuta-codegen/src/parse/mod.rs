@@ -40,19 +40,8 @@ pub fn parse_model(input: TokenStream) -> syn::Result<Model> {
 /// does not, or the runtime path is not a path (the fallback names the runtime's items through
 /// it).
 pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Ident)> {
-    let header = |input: ParseStream| -> syn::Result<(TokenStream, Visibility, Ident)> {
-        let mut krate = TokenStream::new();
-        while !input.peek(Token![;]) {
-            krate.extend([input.parse::<TokenTree>()?]);
-        }
-        input.parse::<Token![;]>()?;
-        if !is_path(&krate) {
-            return Err(input.error(msg::expected_runtime_path()));
-        }
-        input.call(Attribute::parse_outer)?;
-        let vis: Visibility = input.parse()?;
-        input.parse::<kw::model>()?;
-        let name: Ident = input.parse()?;
+    let header = |input: ParseStream| -> syn::Result<Header> {
+        let head = Header::parse(input)?;
         input.step(|cursor| {
             let mut rest = *cursor;
             while let Some((_, next)) = rest.token_tree() {
@@ -60,9 +49,49 @@ pub fn parse_header(input: TokenStream) -> Option<(TokenStream, Visibility, Iden
             }
             Ok(((), rest))
         })?;
-        Ok((krate, vis, name))
+        Ok(head)
     };
-    syn::parse::Parser::parse2(header, input).ok()
+    let head = syn::parse::Parser::parse2(header, input).ok()?;
+    Some((head.krate, head.vis, head.name))
+}
+
+/// The header of the macro input, `<runtime path> ; <attrs> <vis> model Name`: parsed alike for
+/// the model and for the fallback emitted when the model's body does not parse.
+struct Header {
+    krate: TokenStream,
+    attrs: Vec<Attribute>,
+    vis: Visibility,
+    name: Ident,
+}
+
+impl Parse for Header {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        // The runtime path arrives first, ended by `;` (inserted by `furuta_core::pendulum!`).
+        let mut krate = TokenStream::new();
+        while !input.peek(Token![;]) {
+            if input.is_empty() {
+                return Err(input.error(msg::expected_runtime_path()));
+            }
+            krate.extend([input.parse::<TokenTree>()?]);
+        }
+        if !is_path(&krate) {
+            return Err(syn::Error::new_spanned(
+                &krate,
+                msg::expected_runtime_path(),
+            ));
+        }
+        input.parse::<Token![;]>()?;
+        let attrs = input.call(Attribute::parse_outer)?;
+        let vis: Visibility = input.parse()?;
+        expect::<kw::model>(input, msg::expected_model())?;
+        let name: Ident = input.parse()?;
+        Ok(Header {
+            krate,
+            attrs,
+            vis,
+            name,
+        })
+    }
 }
 
 /// True when `tokens` is a path `(::)? name (:: name)*` (a name may be `$crate`, `crate`,
@@ -101,29 +130,12 @@ fn is_path(tokens: &TokenStream) -> bool {
 
 impl Parse for Model {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        // The runtime path arrives first, ended by `;` (inserted by `furuta_core::pendulum!`).
-        let mut krate = TokenStream::new();
-        loop {
-            if input.is_empty() {
-                return Err(input.error(msg::expected_runtime_path()));
-            }
-            if input.peek(Token![;]) {
-                input.parse::<Token![;]>()?;
-                break;
-            }
-            let tt: TokenTree = input.parse()?;
-            krate.extend(std::iter::once(tt));
-        }
-        if !is_path(&krate) {
-            return Err(syn::Error::new_spanned(
-                &krate,
-                "expected the runtime path (such as `::furuta_core`) before `;`",
-            ));
-        }
-        let attrs = input.call(Attribute::parse_outer)?;
-        let vis: Visibility = input.parse()?;
-        expect::<kw::model>(input, msg::expected_model())?;
-        let name: Ident = input.parse()?;
+        let Header {
+            krate,
+            attrs,
+            vis,
+            name,
+        } = input.parse()?;
         let body;
         braced!(body in input);
         let mut sections = Vec::new();
