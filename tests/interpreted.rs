@@ -12,7 +12,7 @@ use furuta::integrate::{DormandPrince, FixedStep, Integrator, Lgvi, Rk4};
 use furuta::interpreted::{self, Info, Program};
 use furuta::models::{Visitor, MODELS};
 use furuta::nalgebra::{DMatrix, SVector};
-use furuta::{Manifold, Model, ParameterKind, State, WithScalar};
+use furuta::{Manifold, Model, ParameterInfo, ParameterKind, State, WithScalar};
 
 /// `|a − b| / max(1, |b|)` over whole vectors or matrices (column-major slices).
 fn rel(a: &[f64], b: &[f64]) -> f64 {
@@ -55,8 +55,8 @@ fn state(rng: &mut Rng, manifolds: &[Manifold]) -> (Vec<f64>, Vec<f64>) {
     (q, qd)
 }
 
-/// Random parameters of each kind around the defaults.
-fn parameters(rng: &mut Rng, info: &[furuta::ParameterInfo]) -> Vec<f64> {
+/// Random parameters of each kind around the defaults (the file's, so the same for both sides).
+fn parameters(rng: &mut Rng, info: &[ParameterInfo]) -> Vec<f64> {
     info.iter()
         .map(|p| match p.kind {
             ParameterKind::Real => p.default * rng.range(-2.0, 2.0),
@@ -65,18 +65,137 @@ fn parameters(rng: &mut Rng, info: &[furuta::ParameterInfo]) -> Vec<f64> {
         .collect()
 }
 
-/// Compares the compiled model with the interpreted one of the same file.
-struct Compare {
+/// The manifolds of a file's links, as the runtime names them.
+fn manifolds(p: &Program) -> Vec<Manifold> {
+    p.manifolds()
+        .iter()
+        .map(|m| match m {
+            furuta_codegen::check::Manifold::S1 => Manifold::S1,
+            furuta_codegen::check::Manifold::S2 => Manifold::S2,
+        })
+        .collect()
+}
+
+/// Every method's value at random states and parameters, then the end states of short runs of
+/// the three integrators: `(what, trial, values)`. Recorded by the same generic code for the
+/// compiled and for the interpreted model, then compared; so this body is instantiated once per
+/// shape rather than once per pair of shapes.
+type Record = Vec<(&'static str, usize, Vec<f64>)>;
+
+/// The record of `model` (see [`Record`]); `info` and `links` come from the model's file.
+fn record<M, const NQ: usize, const NU: usize>(
+    model: &M,
+    info: &[ParameterInfo],
+    links: &[Manifold],
+) -> Record
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    assert_eq!(M::MANIFOLDS, links);
+    let mut out: Record = Vec::new();
+    let mut rng = Rng::new(0x1e7e_5eed);
+    for trial in 0..60 {
+        let mut m = model.clone();
+        if trial > 0 {
+            for (k, v) in parameters(&mut rng, info).into_iter().enumerate() {
+                assert!(m.set_parameter(k, v));
+            }
+        }
+        let (q, qd) = state(&mut rng, links);
+        let q = SVector::<f64, NQ>::from_column_slice(&q);
+        let qd = SVector::<f64, NQ>::from_column_slice(&qd);
+        let u = SVector::<f64, NU>::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let qdd = SVector::<f64, NQ>::from_fn(|_, _| rng.range(-5.0, 5.0));
+        let mut put = |what: &'static str, v: &[f64]| out.push((what, trial, v.to_vec()));
+        let positions: Vec<f64> = m
+            .mass_positions(&q)
+            .iter()
+            .flat_map(|x| x.iter().copied())
+            .collect();
+        put("positions", &positions);
+        put("T", &[m.kinetic_energy(&q, &qd)]);
+        put("U", &[m.potential_energy(&q)]);
+        put("E", &[m.energy(&q, &qd)]);
+        put("L", &[m.lagrangian(&q, &qd)]);
+        put("M", m.mass_matrix(&q).as_slice());
+        put("dT/dq", m.kinetic_gradient(&q, &qd).as_slice());
+        put("dU/dq", m.potential_gradient(&q).as_slice());
+        put("d(M qd)/dq", m.momentum_jacobian(&q, &qd).as_slice());
+        let (a, b) = m.kinetic_gradient_jacobians(&q, &qd);
+        put("dK/dq", a.as_slice());
+        put("dK/dqd", b.as_slice());
+        put("tau", m.generalized_force(&q, &qd, &u).as_slice());
+        put(
+            "dtau/dqd",
+            m.generalized_force_velocity_jacobian(&q, &qd, &u)
+                .as_slice(),
+        );
+        put("residual", m.residual(&q, &qd, &qdd, &u).as_slice());
+        let fd = m.forward_dynamics(&q, &qd, &u);
+        put("qdd", fd.as_slice());
+        // The accelerations solve the model's own equations of motion (the residuals of both
+        // sides agree at random accelerations above, so this holds across the two).
+        let mm = DMatrix::from_column_slice(NQ, NQ, m.mass_matrix(&q).as_slice());
+        let scale = (mm.norm() * fd.norm()).max(1.0);
+        let r = m.residual(&q, &qd, &fd, &u).norm();
+        assert!(
+            r <= 1e-11 * scale,
+            "{} trial {trial}: residual {r:e}",
+            M::NAME
+        );
+        let j = m.forward_dynamics_jacobians(&q, &qd, &u);
+        put("jacobian qdd", j.qdd.as_slice());
+        put("jacobian q", j.q.as_slice());
+        put("jacobian qd", j.qd.as_slice());
+        put("jacobian u", j.u.as_slice());
+    }
+    out.extend(integrator_runs(model, links));
+    out
+}
+
+/// RK4 with projection, Dormand–Prince and the variational integrator from one random state: the
+/// end states (a short run, so that the motion's sensitivity has not amplified round-off beyond
+/// 1e-10).
+fn integrator_runs<M, const NQ: usize, const NU: usize>(m: &M, links: &[Manifold]) -> Record
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    let mut rng = Rng::new(7);
+    let (q, qd) = state(&mut rng, links);
+    let s = State::<NQ>::new(
+        M::MANIFOLDS,
+        SVector::from_column_slice(&q),
+        SVector::from_column_slice(&qd),
+    )
+    .expect("a state on the manifold");
+    let u = |t: f64, _: &SVector<f64, NQ>, _: &SVector<f64, NQ>| {
+        SVector::<f64, NU>::from_element(0.1 * t.cos())
+    };
+    let end = |s: &State<NQ>| -> Vec<f64> { s.q().iter().chain(s.qd().iter()).copied().collect() };
+    let rk4 = Rk4::new(1e-3)
+        .integrate_steps(m, &s, 0.0, 200, u, |_, _| {})
+        .expect("runs");
+    let lgvi = Lgvi::new(1e-3)
+        .integrate_steps(m, &s, 0.0, 100, u, |_, _| {})
+        .expect("runs");
+    let dopri = DormandPrince::new(1e-10, 1e-10)
+        .integrate_until(m, &s, 0.0, 0.2, u, |_, _| {})
+        .expect("runs");
+    vec![
+        ("rk4", 0, end(&rk4.state)),
+        ("lgvi", 0, end(&lgvi.state)),
+        ("dopri", 0, end(&dopri.state)),
+    ]
+}
+
+/// The compiled model of a file: its metadata against the file's, and its record.
+struct Compiled {
     program: Arc<Program>,
 }
 
-struct Against<C, const NQ: usize, const NU: usize> {
-    compiled: C,
-}
-
-impl Visitor for Compare {
-    type Output = ();
-    fn visit<M, const NQ: usize, const NU: usize>(self, name: &'static str, model: M)
+impl Visitor for Compiled {
+    type Output = Record;
+    fn visit<M, const NQ: usize, const NU: usize>(self, name: &'static str, model: M) -> Record
     where
         M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU> + Send + Sync,
     {
@@ -90,194 +209,25 @@ impl Visitor for Compare {
         assert_eq!(info.masses, M::MASSES, "{name}");
         assert_eq!(info.derived_text, M::DERIVED_TEXT, "{name}");
         assert_eq!(info.derived_latex, M::DERIVED_LATEX, "{name}");
-        interpreted::visit(
-            self.program.clone(),
-            Against::<M, NQ, NU> { compiled: model },
-        )
-        .expect("every shipped model has a shape the interpreter dispatches");
+        record(&model, info.parameters, info.manifolds)
     }
 }
 
-impl<C, const NQ: usize, const NU: usize> interpreted::Visitor for Against<C, NQ, NU>
-where
-    C: Model<NQ, NU, Scalar = f64>,
-{
-    type Output = ();
-    fn visit<M, const NQ2: usize, const NU2: usize>(self, interp: M)
+/// The interpreted model of a file: its dimensions, and its record.
+struct Interpreted {
+    info: Info,
+    links: Vec<Manifold>,
+}
+
+impl interpreted::Visitor for Interpreted {
+    type Output = Record;
+    fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Record
     where
-        M: Model<NQ2, NU2, Scalar = f64> + Send + Sync,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
     {
-        assert_eq!((NQ, NU), (NQ2, NU2));
-        assert_eq!(M::MANIFOLDS, C::MANIFOLDS);
-        let mut rng = Rng::new(0x1e7e_5eed);
-        for trial in 0..60 {
-            let (mut c, mut i) = (self.compiled.clone(), interp.clone());
-            if trial > 0 {
-                for (k, v) in parameters(&mut rng, C::PARAMETERS).into_iter().enumerate() {
-                    assert!(c.set_parameter(k, v) && i.set_parameter(k, v));
-                }
-            }
-            let (q, qd) = state(&mut rng, C::MANIFOLDS);
-            let u: Vec<f64> = (0..NU).map(|_| rng.range(-1.0, 1.0)).collect();
-            let qdd: Vec<f64> = (0..NQ).map(|_| rng.range(-5.0, 5.0)).collect();
-            let (cq, cqd, cu) = (
-                SVector::<f64, NQ>::from_column_slice(&q),
-                SVector::<f64, NQ>::from_column_slice(&qd),
-                SVector::<f64, NU>::from_column_slice(&u),
-            );
-            let cqdd = SVector::<f64, NQ>::from_column_slice(&qdd);
-            let (iq, iqd, iu) = (
-                SVector::<f64, NQ2>::from_column_slice(&q),
-                SVector::<f64, NQ2>::from_column_slice(&qd),
-                SVector::<f64, NU2>::from_column_slice(&u),
-            );
-            let iqdd = SVector::<f64, NQ2>::from_column_slice(&qdd);
-            let check = |what: &str, a: &[f64], b: &[f64]| {
-                let r = rel(a, b);
-                assert!(
-                    r <= TOL,
-                    "{} {what}, trial {trial}: {r:e}\n{a:?}\n{b:?}",
-                    C::NAME
-                );
-            };
-            let flat = |v: Vec<furuta::nalgebra::Vector3<f64>>| -> Vec<f64> {
-                v.iter().flat_map(|x| x.iter().copied()).collect()
-            };
-            check(
-                "positions",
-                &flat(i.mass_positions(&iq)),
-                &flat(c.mass_positions(&cq)),
-            );
-            check(
-                "T",
-                &[i.kinetic_energy(&iq, &iqd)],
-                &[c.kinetic_energy(&cq, &cqd)],
-            );
-            check("U", &[i.potential_energy(&iq)], &[c.potential_energy(&cq)]);
-            check("E", &[i.energy(&iq, &iqd)], &[c.energy(&cq, &cqd)]);
-            check("L", &[i.lagrangian(&iq, &iqd)], &[c.lagrangian(&cq, &cqd)]);
-            check(
-                "M",
-                i.mass_matrix(&iq).as_slice(),
-                c.mass_matrix(&cq).as_slice(),
-            );
-            check(
-                "dT/dq",
-                i.kinetic_gradient(&iq, &iqd).as_slice(),
-                c.kinetic_gradient(&cq, &cqd).as_slice(),
-            );
-            check(
-                "dU/dq",
-                i.potential_gradient(&iq).as_slice(),
-                c.potential_gradient(&cq).as_slice(),
-            );
-            check(
-                "d(M qd)/dq",
-                i.momentum_jacobian(&iq, &iqd).as_slice(),
-                c.momentum_jacobian(&cq, &cqd).as_slice(),
-            );
-            let (ia, ib) = i.kinetic_gradient_jacobians(&iq, &iqd);
-            let (ca, cb) = c.kinetic_gradient_jacobians(&cq, &cqd);
-            check("dK/dq", ia.as_slice(), ca.as_slice());
-            check("dK/dqd", ib.as_slice(), cb.as_slice());
-            check(
-                "tau",
-                i.generalized_force(&iq, &iqd, &iu).as_slice(),
-                c.generalized_force(&cq, &cqd, &cu).as_slice(),
-            );
-            check(
-                "dtau/dqd",
-                i.generalized_force_velocity_jacobian(&iq, &iqd, &iu)
-                    .as_slice(),
-                c.generalized_force_velocity_jacobian(&cq, &cqd, &cu)
-                    .as_slice(),
-            );
-            check(
-                "residual",
-                i.residual(&iq, &iqd, &iqdd, &iu).as_slice(),
-                c.residual(&cq, &cqd, &cqdd, &cu).as_slice(),
-            );
-            let ifd = i.forward_dynamics(&iq, &iqd, &iu);
-            check(
-                "qdd",
-                ifd.as_slice(),
-                c.forward_dynamics(&cq, &cqd, &cu).as_slice(),
-            );
-            // The interpreted accelerations solve the compiled equations of motion.
-            let ifd_c = SVector::<f64, NQ>::from_column_slice(ifd.as_slice());
-            let m = DMatrix::from_column_slice(NQ, NQ, c.mass_matrix(&cq).as_slice());
-            let scale = (m.norm() * ifd.norm()).max(1.0);
-            assert!(c.residual(&cq, &cqd, &ifd_c, &cu).norm() <= 1e-11 * scale);
-            let ij = i.forward_dynamics_jacobians(&iq, &iqd, &iu);
-            let cj = c.forward_dynamics_jacobians(&cq, &cqd, &cu);
-            check("jacobian qdd", ij.qdd.as_slice(), cj.qdd.as_slice());
-            check("jacobian q", ij.q.as_slice(), cj.q.as_slice());
-            check("jacobian qd", ij.qd.as_slice(), cj.qd.as_slice());
-            check("jacobian u", ij.u.as_slice(), cj.u.as_slice());
-        }
-        integrators_agree(&self.compiled, &interp);
+        assert_eq!(NU, self.info.torques.len());
+        record(&model, self.info.parameters, &self.links)
     }
-}
-
-/// RK4 with projection, Dormand–Prince and the variational integrator take the interpreted
-/// model like a compiled one, with the same trajectory to round-off (a short run, so that the
-/// motion's sensitivity has not amplified round-off beyond 1e-10).
-fn integrators_agree<C, M, const NQ: usize, const NU: usize, const NQ2: usize, const NU2: usize>(
-    c: &C,
-    m: &M,
-) where
-    C: Model<NQ, NU, Scalar = f64>,
-    M: Model<NQ2, NU2, Scalar = f64>,
-{
-    let mut rng = Rng::new(7);
-    let (q, qd) = state(&mut rng, C::MANIFOLDS);
-    let s_c = State::<NQ>::new(
-        C::MANIFOLDS,
-        SVector::from_column_slice(&q),
-        SVector::from_column_slice(&qd),
-    )
-    .expect("a state on the manifold");
-    let s_m = State::<NQ2>::new(
-        M::MANIFOLDS,
-        SVector::from_column_slice(&q),
-        SVector::from_column_slice(&qd),
-    )
-    .expect("a state on the manifold");
-    let u_c = |t: f64, _: &SVector<f64, NQ>, _: &SVector<f64, NQ>| {
-        SVector::<f64, NU>::from_element(0.1 * t.cos())
-    };
-    let u_m = |t: f64, _: &SVector<f64, NQ2>, _: &SVector<f64, NQ2>| {
-        SVector::<f64, NU2>::from_element(0.1 * t.cos())
-    };
-    let close = |what: &str, a: &State<NQ>, b: &State<NQ2>| {
-        let r =
-            rel(b.q().as_slice(), a.q().as_slice()).max(rel(b.qd().as_slice(), a.qd().as_slice()));
-        assert!(r <= 1e-10, "{} {what}: {r:e}", C::NAME);
-    };
-    let rk4 = Rk4::new(1e-3);
-    let a = rk4
-        .integrate_steps(c, &s_c, 0.0, 200, u_c, |_, _| {})
-        .expect("runs");
-    let b = rk4
-        .integrate_steps(m, &s_m, 0.0, 200, u_m, |_, _| {})
-        .expect("runs");
-    close("rk4", &a.state, &b.state);
-    let lgvi = Lgvi::new(1e-3);
-    let a = lgvi
-        .integrate_steps(c, &s_c, 0.0, 100, u_c, |_, _| {})
-        .expect("runs");
-    let b = lgvi
-        .integrate_steps(m, &s_m, 0.0, 100, u_m, |_, _| {})
-        .expect("runs");
-    close("lgvi", &a.state, &b.state);
-    let dp = DormandPrince::new(1e-10, 1e-10);
-    let a = dp
-        .integrate_until(c, &s_c, 0.0, 0.2, u_c, |_, _| {})
-        .expect("runs");
-    let b = dp
-        .integrate_until(m, &s_m, 0.0, 0.2, u_m, |_, _| {})
-        .expect("runs");
-    close("dopri", &a.state, &b.state);
 }
 
 #[test]
@@ -285,7 +235,31 @@ fn interpreted_and_compiled_agree_on_every_shipped_model() {
     assert!(!MODELS.is_empty());
     for entry in MODELS {
         let program = program(entry.file);
-        furuta::models::visit(entry.name, Compare { program }).expect("a shipped model");
+        let compiled = furuta::models::visit(
+            entry.name,
+            Compiled {
+                program: program.clone(),
+            },
+        )
+        .expect("a shipped model");
+        let links = manifolds(&program);
+        let info = Info::leak(&program);
+        let interp = interpreted::visit(program, Interpreted { info, links })
+            .expect("every shipped model has a shape the interpreter dispatches");
+        assert_eq!(compiled.len(), interp.len(), "{}", entry.name);
+        for ((what, trial, c), (what_i, _, i)) in compiled.iter().zip(&interp) {
+            assert_eq!(what, what_i);
+            let tol = match *what {
+                "rk4" | "lgvi" | "dopri" => 1e-10,
+                _ => TOL,
+            };
+            let r = rel(i, c);
+            assert!(
+                r <= tol,
+                "{} {what}, trial {trial}: {r:e}\n{i:?}\n{c:?}",
+                entry.name
+            );
+        }
     }
 }
 
