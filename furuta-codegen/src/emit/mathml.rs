@@ -135,6 +135,10 @@ fn symbol(names: &Names, s: Sym) -> String {
         Sym::Q(l, k) => ident(&names.links[l as usize], Some(k + 1), Accent::None),
         Sym::Qd(l, k) => ident(&names.links[l as usize], Some(k + 1), Accent::Dot),
         Sym::Qdd(l, k) => ident(&names.links[l as usize], Some(k + 1), Accent::Ddot),
+        Sym::W(l) => sub(
+            &mi("&#x3C9;"),
+            &ident(&names.links[l as usize], None, Accent::None),
+        ),
     }
 }
 

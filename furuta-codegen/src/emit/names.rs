@@ -32,10 +32,12 @@ impl Names {
         }
     }
 
-    /// The Rust local variable of a symbol (`_p<i>` for a derived parameter).
+    /// The Rust local variable of a symbol (`_p<i>` for a derived parameter, `_om<l>` for the
+    /// tangential rate of link `l`).
     pub fn rust(&self, s: Sym) -> Ident {
         match s {
             Sym::Derived(i) => Ident::new(&format!("_p{i}"), Span::call_site()),
+            Sym::W(l) => Ident::new(&format!("_om{l}"), Span::call_site()),
             _ => Ident::new(&self.plain(s), Span::call_site()),
         }
     }
@@ -51,6 +53,7 @@ impl Names {
             Sym::Q(l, k) => format!("{}_{}", self.links[l as usize], k + 1),
             Sym::Qd(l, k) => format!("d_{}_{}", self.links[l as usize], k + 1),
             Sym::Qdd(l, k) => format!("dd_{}_{}", self.links[l as usize], k + 1),
+            Sym::W(l) => format!("om_{}", self.links[l as usize]),
         }
     }
 
@@ -67,6 +70,7 @@ impl Names {
             Sym::Q(l, k) => latex_ident(&self.links[l as usize], Some(k + 1)),
             Sym::Qd(l, k) => accent("\\dot", &latex_ident(&self.links[l as usize], Some(k + 1))),
             Sym::Qdd(l, k) => accent("\\ddot", &latex_ident(&self.links[l as usize], Some(k + 1))),
+            Sym::W(l) => format!("\\omega_{{{}}}", latex_ident(&self.links[l as usize], None)),
         }
     }
 

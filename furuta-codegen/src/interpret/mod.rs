@@ -117,6 +117,8 @@ pub struct Interpreted {
     c_nonzero: Vec<bool>,
     /// `(k, i, j)`: the nonzeros of `∂A/∂q_k`, in the derivative tape's order.
     da_index: Vec<(usize, usize, usize)>,
+    /// Per link: whether its velocity enters through `ω` (`Mechanics::omega`).
+    omega: Vec<bool>,
     pattern: Pattern,
     tapes: Tapes,
 }
@@ -290,14 +292,7 @@ impl Interpreted {
         }
         let c_nonzero: Vec<bool> = (0..n).map(|i| !r.c.at(i, 0).is_zero()).collect();
         system.extend((0..n).map(|i| r.c.at(i, 0)));
-        let speeds: Vec<Poly> = mech
-            .links
-            .iter()
-            .map(|l| {
-                l.qd.iter()
-                    .fold(Poly::zero(), |acc, &s| acc.add(&Poly::sym(s).pow(2)))
-            })
-            .collect();
+        let speeds: Vec<Poly> = (0..nl).map(|i| mech.speed(i)).collect();
         system.extend(speeds.iter());
 
         // Derivatives of A by every q, and of c by every variable.
@@ -317,7 +312,7 @@ impl Interpreted {
             .chain(&qds)
             .chain(&us)
             .flat_map(|&s| (0..n).map(move |i| (i, s)))
-            .map(|(i, s)| r.c.at(i, 0).diff(s))
+            .map(|(i, s)| r.c.at(i, 0).total_diff(s))
             .collect();
         let derivs: Vec<&Poly> = da.iter().chain(&dc).collect();
 
@@ -366,6 +361,7 @@ impl Interpreted {
             a_index,
             c_nonzero,
             da_index,
+            omega: mech.omega.clone(),
             pattern: Pattern::new(nonzero),
             tapes,
         }
@@ -590,7 +586,10 @@ impl Interpreted {
     /// steps of the generated code, then `q̈_i = B_i w_i − |q̇_i|² q_i`.
     pub fn forward_dynamics(&self, p: &[f64], q: &[f64], qd: &[f64], u: &[f64]) -> Vec<f64> {
         let (a, c, speeds) = self.system(p, q, qd, u);
-        let w = self.pattern.factorise(&a).solve(&c);
+        let w = self
+            .pattern
+            .divide_diagonal(&a, &c)
+            .unwrap_or_else(|| self.pattern.factorise(&a).solve(&c));
         self.accelerations(q, &w, &speeds)
     }
 
@@ -606,7 +605,10 @@ impl Interpreted {
     ) -> Jacobians {
         let (a, c, speeds) = self.system(p, q, qd, u);
         let ldl = self.pattern.factorise(&a);
-        let w = ldl.solve(&c);
+        let w = self
+            .pattern
+            .divide_diagonal(&a, &c)
+            .unwrap_or_else(|| ldl.solve(&c));
         let qdd = self.accelerations(q, &w, &speeds);
         let d = self.eval(&self.tapes.system_derivatives, p, q, qd, &[], u);
         let n = self.pattern.len();
@@ -649,9 +651,20 @@ impl Interpreted {
                         if k == mm {
                             v -= speeds[l];
                         }
+                        if self.omega[l] {
+                            // −2 ω ∂ω/∂q_m q_k, ∂ω/∂q = (q̇₂, −q̇₁).
+                            let dw = if mm == 0 { qd[o + 1] } else { -qd[o] };
+                            v -= 2.0 * omega(ql, &qd[o..o + na]) * dw * ql[k];
+                        }
                     } else if (nq..2 * nq).contains(&x) && (o..o + na).contains(&(x - nq)) {
                         let mm = x - nq - o;
-                        v -= 2.0 * qd[o + mm] * ql[k];
+                        if self.omega[l] {
+                            // −2 ω ∂ω/∂q̇_m q_k, ∂ω/∂q̇ = (−q₂, q₁).
+                            let dw = if mm == 0 { -ql[1] } else { ql[0] };
+                            v -= 2.0 * omega(ql, &qd[o..o + na]) * dw * ql[k];
+                        } else {
+                            v -= 2.0 * qd[o + mm] * ql[k];
+                        }
                     }
                     col.push(v);
                 }
@@ -672,6 +685,11 @@ impl Interpreted {
             u: ju,
         }
     }
+}
+
+/// `ω = (S q)ᵀ q̇ = q_1 q̇_2 − q_2 q̇_1` of an S¹ link.
+fn omega(q: &[f64], qd: &[f64]) -> f64 {
+    q[0] * qd[1] - q[1] * qd[0]
 }
 
 /// `B w` for one link: `w S q` on S¹, `w × q` on S²; `None` for structurally zero components.

@@ -32,6 +32,24 @@ impl Pattern {
         &self.order
     }
 
+    /// `x_i = rhs_i / a_ii` when `A` is diagonal, as the emitter solves a single right-hand
+    /// side of a decoupled system; `None` otherwise.
+    pub fn divide_diagonal(
+        &self,
+        a: &[Vec<Option<f64>>],
+        rhs: &[Option<f64>],
+    ) -> Option<Vec<Option<f64>>> {
+        let diagonal = self
+            .nonzero
+            .iter()
+            .enumerate()
+            .all(|(i, row)| row[i] && row[..i].iter().all(|&nz| !nz));
+        if !diagonal {
+            return None;
+        }
+        Some((0..rhs.len()).map(|i| Some(rhs[i]? / a[i][i]?)).collect())
+    }
+
     /// Factorises `A` as the emitter does; `a[i][j]` (`j ≤ i`) holds the lower triangle,
     /// structural zeros being `None`.
     pub fn factorise(&self, a: &[Vec<Option<f64>>]) -> Factorisation {

@@ -23,6 +23,7 @@
 
 mod forces;
 mod lower;
+pub mod omega;
 mod reduce;
 mod validate;
 
@@ -62,6 +63,23 @@ pub struct Mechanics {
     pub equations: Vec<PMat>,
     /// The reduced system.
     pub reduced: Reduced,
+    /// Per link: whether the reduced system writes its velocity through the tangential rate
+    /// `ω_i = (S q_i)ᵀ q̇_i` (`Sym::W(i)`, S¹ links only; see [`omega`]).
+    pub omega: Vec<bool>,
+}
+
+impl Mechanics {
+    /// `|q̇_i|²` as the reduced system uses it: `ω_i²` on a link written through `ω`, the sum
+    /// of the squared components otherwise (equal on the tangent bundle).
+    pub fn speed(&self, i: usize) -> Poly {
+        if self.omega[i] {
+            return Poly::sym(Sym::W(i as u16)).pow(2);
+        }
+        self.links[i]
+            .qd
+            .iter()
+            .fold(Poly::zero(), |acc, &s| acc.add(&Poly::sym(s).pow(2)))
+    }
 }
 
 /// `A w = c`, `q̈_i = B_i w_i − |q̇_i|² q_i`.
@@ -250,6 +268,12 @@ impl Links {
 /// Derives the mechanics; reports model-level errors (fixed masses, massless links, a mass
 /// matrix singular everywhere).
 pub fn build(m: &Checked, cx: &mut Diagnostics) -> Option<Mechanics> {
+    build_with(m, cx, true)
+}
+
+/// [`build`], with the velocities of the reduced system written through `ω` where that is
+/// shorter (`omega`, as [`build`] does) or always componentwise.
+pub fn build_with(m: &Checked, cx: &mut Diagnostics, omega: bool) -> Option<Mechanics> {
     let manifolds: Vec<Manifold> = m.links.iter().map(|l| l.manifold).collect();
     let links = Links {
         syms: link_symbols(&manifolds),
@@ -297,7 +321,8 @@ pub fn build(m: &Checked, cx: &mut Diagnostics) -> Option<Mechanics> {
     let equations = links.equations(&mass_blocks, &f_terms, &grad_u, &tau);
     let reduced = reduce::reduce(&links, &mass_blocks, &f_terms, &grad_u, &tau);
 
-    let mech = Mechanics {
+    let nl = links.syms.len();
+    let mut mech = Mechanics {
         grad_t: grad_t.iter().map(|g| g.map(|p| links.tangent(p))).collect(),
         links: links.syms,
         manifolds: links.manifolds,
@@ -311,10 +336,14 @@ pub fn build(m: &Checked, cx: &mut Diagnostics) -> Option<Mechanics> {
         tau,
         equations,
         reduced,
+        omega: vec![false; nl],
     };
     validate::check_coefficients(m, &mech, cx);
     if cx.is_ok() {
         validate::check_regular(m, &mech, cx);
+    }
+    if cx.is_ok() && omega {
+        omega::apply(m, &mut mech);
     }
     cx.is_ok().then_some(mech)
 }

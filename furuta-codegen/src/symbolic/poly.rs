@@ -4,7 +4,7 @@
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
 /// Exact rational coefficient.
@@ -27,6 +27,10 @@ pub enum Sym {
     Q(u16, u8),
     /// Component `k` of `q̇_link`.
     Qd(u16, u8),
+    /// The tangential rate `ω = (S q_link)ᵀ q̇_link` of an S¹ link, so that `q̇_link = ω S q_link`
+    /// on TS¹. Not an independent symbol: it stands for `q_1 q̇_2 − q_2 q̇_1`, bound once per
+    /// function after the link's components (see [`omega_poly`]).
+    W(u16),
     /// Component `k` of `q̈_link`.
     Qdd(u16, u8),
 }
@@ -293,6 +297,50 @@ impl Poly {
         out
     }
 
+    /// `self` with every occurrence of `s` replaced by the polynomial `by`.
+    pub fn substitute(&self, s: Sym, by: &Poly) -> Poly {
+        if !self.contains(s) {
+            return self.clone();
+        }
+        let mut powers: Vec<Poly> = vec![Poly::int(1)];
+        let mut out = Poly::zero();
+        for (m, c) in &self.terms {
+            let e = m.degree(s) as usize;
+            while powers.len() <= e {
+                let next = powers[powers.len() - 1].mul(by);
+                powers.push(next);
+            }
+            let rest = m.with_degree(s, 0);
+            for (m2, c2) in powers[e].mul_term(&rest, c).terms() {
+                out.add_term(m2.clone(), c2.clone());
+            }
+        }
+        out
+    }
+
+    /// The total derivative by `s` when the symbols `Sym::W(l)` stand for
+    /// `ω_l = q_l1 q̇_l2 − q_l2 q̇_l1`: `∂p/∂s + Σ_l ∂p/∂ω_l · ∂ω_l/∂s` (exact for the ambient
+    /// function that evaluates `ω_l` from `q` and `q̇`).
+    pub fn total_diff(&self, s: Sym) -> Poly {
+        let mut out = self.diff(s);
+        let ws: BTreeSet<u16> = self
+            .terms
+            .keys()
+            .flat_map(|m| m.factors().iter())
+            .filter_map(|&(f, _)| match f {
+                Sym::W(l) => Some(l),
+                _ => None,
+            })
+            .collect();
+        for l in ws {
+            let dw = omega_partial(l, s);
+            if !dw.is_zero() {
+                out = out.add(&self.diff(Sym::W(l)).mul(&dw));
+            }
+        }
+        out
+    }
+
     /// True when `s` occurs.
     pub fn contains(&self, s: Sym) -> bool {
         self.terms.keys().any(|m| m.degree(s) > 0)
@@ -325,6 +373,19 @@ impl Poly {
     pub fn all_negative(&self) -> bool {
         !self.terms.is_empty() && self.terms.values().all(|c| c.is_negative())
     }
+}
+
+/// `ω_l = q_l1 q̇_l2 − q_l2 q̇_l1` as a polynomial in the components.
+pub fn omega_poly(l: u16) -> Poly {
+    let (q1, q2) = (Poly::sym(Sym::Q(l, 0)), Poly::sym(Sym::Q(l, 1)));
+    let (d1, d2) = (Poly::sym(Sym::Qd(l, 0)), Poly::sym(Sym::Qd(l, 1)));
+    q1.mul(&d2).sub(&q2.mul(&d1))
+}
+
+/// `∂ω_l/∂s` of `ω_l = q_l1 q̇_l2 − q_l2 q̇_l1`: `(q̇_l2, −q̇_l1)` by `q_l`, `(−q_l2, q_l1)` by `q̇_l`
+/// (on TS¹ these are `ω_l q_l` and `S q_l`), zero by anything else.
+pub fn omega_partial(l: u16, s: Sym) -> Poly {
+    omega_poly(l).diff(s)
 }
 
 /// A matrix of polynomials (row-major). Vectors are `n × 1`, scalars `1 × 1`.

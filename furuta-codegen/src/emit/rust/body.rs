@@ -277,6 +277,11 @@ impl<'n> Body<'n> {
         Some(it.fold(first, |acc, p| self.mul(&acc, &p)))
     }
 
+    /// The local name of a symbol.
+    pub fn names_rust(&self, s: Sym) -> Ident {
+        self.names.rust(s)
+    }
+
     /// Registers a symbol as read by the function, so the prologue binds it.
     pub fn use_sym(&mut self, s: Sym) {
         self.syms.insert(s);
@@ -514,6 +519,22 @@ impl<'n> Body<'n> {
             .filter(|s| matches!(s, Sym::Derived(_)))
             .copied()
             .collect();
+        // The tangential rate of a link is computed from its components, bound before it
+        // (`Q < Qd < W`).
+        let rates: Vec<u16> = self
+            .syms
+            .iter()
+            .filter_map(|s| match s {
+                Sym::W(l) => Some(*l),
+                _ => None,
+            })
+            .collect();
+        for l in rates {
+            for k in 0..2 {
+                self.syms.insert(Sym::Q(l, k));
+                self.syms.insert(Sym::Qd(l, k));
+            }
+        }
         for s in derived {
             if let Sym::Derived(i) = s {
                 match self.names.derived[i as usize] {
@@ -558,6 +579,15 @@ impl<'n> Body<'n> {
                 Sym::Qdd(l, k) => {
                     let i = ctx.offsets[l as usize] + k as usize;
                     quote!(qdd[#i])
+                }
+                Sym::W(l) => {
+                    // ω = (S q)ᵀ q̇ = q_1 q̇_2 − q_2 q̇_1.
+                    let n = |s: Sym| self.names.rust(s);
+                    let (q1, q2) = (n(Sym::Q(l, 0)), n(Sym::Q(l, 1)));
+                    let (d1, d2) = (n(Sym::Qd(l, 0)), n(Sym::Qd(l, 1)));
+                    self.ops.mul += 2;
+                    self.ops.add += 1;
+                    quote!(#q1 * #d2 - #q2 * #d1)
                 }
             };
             pro.push(quote!(let #n = #src;));

@@ -2,7 +2,7 @@
 
 use super::body::Body;
 use super::reduced::{accelerations, bind_system, link_idents};
-use super::solve::Factorisation;
+use super::solve::{divide_diagonal, Factorisation};
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
@@ -18,8 +18,10 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
     let vq = vec_ty(ctx, ctx.nq);
     let vu = vec_ty(ctx, names.inputs.len());
     let (sys, _) = bind_system(&mut b, mech, &[]);
-    let ldl = Factorisation::new(&mut b, &sys.a);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
+    let w = match divide_diagonal(&mut b, &sys.a, &sys.c, "w") {
+        Some(w) => w,
+        None => Factorisation::new(&mut b, &sys.a).solve(&mut b, &sys.c, ("y", "w")),
+    };
     let ids = link_idents(&mut b, names, mech);
     let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let (body, ops) = b.finish(ctx);
@@ -31,8 +33,9 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
             ///
             /// Each link's acceleration is `q̈_i = B_i w_i − |q̇_i|² q_i` (`B_i w = w S q_i` on S¹,
             /// `w × q_i` on S²); the tangential unknowns `w` solve the symmetric positive
-            /// definite system `A(q) w = c(q, q̇, u)`: a 2 × 2 system by Cramer's rule (one
-            /// division), a larger one by an unrolled LDLᵀ factorisation.
+            /// definite system `A(q) w = c(q, q̇, u)`: a diagonal system by one division per
+            /// unknown, a 2 × 2 system by Cramer's rule (one division), a larger one by an
+            /// unrolled LDLᵀ factorisation.
             #[inline]
             #[must_use]
             pub fn forward_dynamics(&self, q: &#vq, qd: &#vq, input: &#vu) -> #vq {

@@ -9,7 +9,7 @@ use super::body::Body;
 use super::reduced::{
     accelerations, bind_system, link_idents, reduced_offsets, tangent_map, System,
 };
-use super::solve::{signed_sum, sum_into, Factorisation};
+use super::solve::{divide_diagonal, signed_sum, sum_into, Factorisation};
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::check::Manifold;
 use crate::emit::names::Names;
@@ -61,6 +61,19 @@ fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
     vars
 }
 
+/// The tangential rates `ω_l` the reduced system is written in, as variables of their own
+/// (no column: their responses enter the columns of `q_l` and `q̇_l` by the chain rule).
+fn rate_variables(mech: &Mechanics) -> Vec<Var> {
+    (0..mech.links.len())
+        .filter(|&l| mech.omega[l])
+        .map(|l| Var {
+            sym: Sym::W(l as u16),
+            tag: format!("om{l}_"),
+            col: l,
+        })
+        .collect()
+}
+
 /// Per variable, the nonzero `∂c_i/∂x` and `∂a_ij/∂x` (`j ≤ i`), as indices into `polys`.
 struct Derivatives {
     polys: Vec<Poly>,
@@ -81,6 +94,7 @@ impl Derivatives {
         for v in vars {
             let mut dci = Vec::with_capacity(n);
             for i in 0..n {
+                // Explicit: the part through ω_l is added by the chain rule (`Jac::chain`).
                 let p = r.c.at(i, 0).diff(v.sym);
                 dci.push((!p.is_zero()).then(|| {
                     d.polys.push(p);
@@ -306,17 +320,82 @@ impl Jac<'_, '_> {
         terms
     }
 
-    /// Fills column `v.col` of the Jacobian by `v`, row by row, from `B ∂w/∂x`.
-    fn fill_column(&mut self, v: &Var, bdw: &[Option<TokenStream>]) {
+    /// `∂q̈/∂ω_l` in ambient rows for the rate variable `v` (`ω_l`): `B ∂w/∂ω_l`, and on the
+    /// rows of link `l` the `−2 ω_l q_lk` of `−∂(ω_l² q_l)/∂ω_l`; each nonzero row bound once
+    /// (`_bw<l>_<row>`), as every variable of link `l` reuses it.
+    fn rate_response(&mut self, vi: usize, v: &Var) -> Vec<Option<TokenStream>> {
+        let (rhs, one) = self.rhs(vi, v);
+        let bdw = self.response(v, &rhs, &one);
+        let l = v.col;
+        let om = self.b.names_rust(Sym::W(l as u16));
+        self.b.use_sym(Sym::W(l as u16));
+        let two_om = self.b.mul(&self.two, &quote!(#om));
+        let nm = format_ident!("_om{}_2", l);
+        self.b.bind_named(&nm, two_om);
+        let own = self.ctx.offsets[l]..self.ctx.offsets[l] + 2;
+        bdw.into_iter()
+            .enumerate()
+            .map(|(row, t)| {
+                let mut terms: Vec<(bool, TokenStream)> =
+                    t.into_iter().map(|t| (false, t)).collect();
+                if own.contains(&row) {
+                    let qk = &self.ids[l].0[row - own.start];
+                    terms.push((true, self.b.mul(&quote!(#nm), &quote!(#qk))));
+                }
+                signed_sum(&mut self.b, terms).map(|e| {
+                    let nm = format_ident!("_bw{}_{}", l, row);
+                    self.b.bind_named(&nm, e);
+                    quote!(#nm)
+                })
+            })
+            .collect()
+    }
+
+    /// The chain-rule terms of `B ∂w/∂x` through `ω_l` for a variable of link `l`, per
+    /// ambient row: `(B ∂w/∂ω_l) ∂ω_l/∂x` with `∂ω/∂q = (q̇₂, −q̇₁)`, `∂ω/∂q̇ = (−q₂, q₁)`
+    /// (`true` = subtracted).
+    fn chain(&mut self, v: &Var, bw: &[Vec<Option<TokenStream>>]) -> Vec<Option<(bool, TokenStream)>> {
+        let (l, minus, partial) = match v.sym {
+            Sym::Q(l, m) | Sym::Qd(l, m) if self.mech.omega[l as usize] => {
+                let (q, qd) = &self.ids[l as usize];
+                let (minus, p) = match (v.sym, m) {
+                    (Sym::Q(..), 0) => (false, &qd[1]),
+                    (Sym::Q(..), _) => (true, &qd[0]),
+                    (_, 0) => (true, &q[1]),
+                    _ => (false, &q[0]),
+                };
+                (l as usize, minus, quote!(#p))
+            }
+            _ => return vec![None; self.ctx.nq],
+        };
+        let at = self.mech.omega[..l].iter().filter(|&&w| w).count();
+        bw[at]
+            .clone()
+            .into_iter()
+            .map(|t| t.map(|t| (minus, self.b.mul(&t, &partial))))
+            .collect()
+    }
+
+    /// Fills column `v.col` of the Jacobian by `v`, row by row, from `B ∂w/∂x` (its explicit
+    /// part `bdw` and the chain-rule terms through `ω`).
+    fn fill_column(
+        &mut self,
+        v: &Var,
+        bdw: &[Option<TokenStream>],
+        chain: &[Option<(bool, TokenStream)>],
+    ) {
         for li in 0..self.ids.len() {
             for k in 0..self.ids[li].0.len() {
                 let row = self.ctx.offsets[li] + k;
                 let mut terms: Vec<(bool, TokenStream)> =
                     bdw[row].clone().into_iter().map(|t| (false, t)).collect();
+                terms.extend(chain[row].clone());
                 match v.sym {
                     Sym::Q(l, m) if l as usize == li => {
                         terms.extend(self.position_terms(li, m as usize, k));
                     }
+                    // Through ω: in the chain-rule terms.
+                    Sym::Qd(..) if self.mech.omega[li] => {}
                     Sym::Qd(l, m) if l as usize == li => {
                         // ∂(|q̇_i|² q_i)/∂q̇_im = 2 q̇_im q_i.
                         let (q, qdn) = &self.ids[li];
@@ -342,13 +421,19 @@ impl Jac<'_, '_> {
 pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
     let nq = ctx.nq;
     let nu = names.inputs.len();
-    let vars = variables(ctx, mech, nu);
+    let mut vars = variables(ctx, mech, nu);
+    let ncols = vars.len();
+    vars.extend(rate_variables(mech));
     let d = Derivatives::new(&mech.reduced, &vars);
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
     let (sys, droots) = bind_system(&mut b, mech, &refs);
     let ldl = Factorisation::new(&mut b, &sys.a);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
+    // `w` exactly as `forward_dynamics` computes it, so that `qdd` is the same to the bit.
+    let w = match divide_diagonal(&mut b, &sys.a, &sys.c, "w") {
+        Some(w) => w,
+        None => ldl.solve(&mut b, &sys.c, ("y", "w")),
+    };
     let ids = link_idents(&mut b, names, mech);
     let qdd = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let zero = b.konst(&Coeff::from_integer(0.into()));
@@ -372,10 +457,15 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
         jqd: vec![vec![None; nq]; nq],
         ju: vec![vec![None; nu]; nq],
     };
-    for (vi, v) in vars.iter().enumerate() {
+    // The rates first: their responses serve the columns of their links.
+    let bw: Vec<Vec<Option<TokenStream>>> = (ncols..vars.len())
+        .map(|vi| jac.rate_response(vi, &vars[vi]))
+        .collect();
+    for (vi, v) in vars.iter().enumerate().take(ncols) {
         let (rhs, one) = jac.rhs(vi, v);
         let bdw = jac.response(v, &rhs, &one);
-        jac.fill_column(v, &bdw);
+        let chain = jac.chain(v, &bw);
+        jac.fill_column(v, &bdw, &chain);
     }
     let flat = |m: Entries| -> Vec<TokenStream> {
         m.into_iter()

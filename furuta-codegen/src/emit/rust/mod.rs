@@ -16,6 +16,7 @@ mod solve;
 
 pub use body::{Body, OpCount};
 pub use methods::methods;
+pub use reduced::system_ops;
 
 use proc_macro2::TokenStream;
 use quote::quote;

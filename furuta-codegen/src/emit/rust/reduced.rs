@@ -2,7 +2,8 @@
 //! |q̇_i|² q_i` from its solution `w`.
 
 use super::body::Body;
-use crate::check::Manifold;
+use super::EmitCtx;
+use crate::check::{Checked, Manifold};
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
 use crate::symbolic::graph::Id;
@@ -38,16 +39,9 @@ pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (S
     for i in 0..n {
         polys.push(r.c.at(i, 0));
     }
-    // |q̇_i|², in the same graph as A and c so that a copy inside c is computed once.
-    let speeds: Vec<Poly> = mech
-        .links
-        .iter()
-        .map(|link| {
-            link.qd
-                .iter()
-                .fold(Poly::zero(), |acc, &s| acc.add(&Poly::sym(s).pow(2)))
-        })
-        .collect();
+    // |q̇_i|² (ω_i² on a link written through ω), in the same graph as A and c so that a copy
+    // inside c is computed once.
+    let speeds: Vec<Poly> = (0..mech.links.len()).map(|i| mech.speed(i)).collect();
     let nz_c = polys.len();
     polys.extend(speeds.iter());
     let nz_v = polys.len();
@@ -80,6 +74,31 @@ pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (S
         })
         .collect();
     (System { a, c, speeds }, roots[nz_v..].to_vec())
+}
+
+/// The operations of the reduced system as `forward_dynamics` binds it (`A`, `c`, `|q̇_i|²`
+/// and the locals they read, such as the tangential rates `ω_i`), counted by the builders: the
+/// measure by which [`crate::mechanics::omega`] decides whether to write velocities through `ω`.
+pub fn system_ops(m: &Checked, mech: &Mechanics) -> u32 {
+    let names = Names::new(m);
+    let offsets: Vec<usize> = mech
+        .links
+        .iter()
+        .scan(0, |acc, l| {
+            let o = *acc;
+            *acc += l.q.len();
+            Some(o)
+        })
+        .collect();
+    let ctx = EmitCtx {
+        krate: m.krate.clone(),
+        offsets,
+        nq: mech.links.iter().map(|l| l.q.len()).sum(),
+    };
+    let mut b = Body::new(&names);
+    let _ = bind_system(&mut b, mech, &[]);
+    let (_, ops) = b.finish(&ctx);
+    ops.total()
 }
 
 /// `B_i w` for one link: `w S q` on S¹ (one unknown), `w × q` on S² (three); `None` for

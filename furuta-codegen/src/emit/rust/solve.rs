@@ -71,6 +71,37 @@ pub(super) fn signed_sum(b: &mut Body, terms: Vec<(bool, TokenStream)>) -> Optio
     sum_into(b, acc, neg.into_iter().map(|(_, t)| t).collect())
 }
 
+/// `x_i = rhs_i / a_ii` (bound as `_<x>i`) when `A` is diagonal (every diagonal entry a
+/// structural nonzero, every other entry a structural zero, as in a decoupled system): one
+/// division per unknown, where a pivot's reciprocal would cost one more operation for a single
+/// right-hand side. `None` when `A` is not diagonal.
+pub(super) fn divide_diagonal(
+    b: &mut Body,
+    a: &[Vec<Option<TokenStream>>],
+    rhs: &[Option<TokenStream>],
+    x_name: &str,
+) -> Option<Vec<Option<TokenStream>>> {
+    let diagonal = a
+        .iter()
+        .enumerate()
+        .all(|(i, row)| row[i].is_some() && row[..i].iter().all(Option::is_none));
+    if !diagonal {
+        return None;
+    }
+    Some(
+        rhs.iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let (r, d) = (r.as_ref()?, a[i][i].as_ref()?);
+                let e = b.div(r, d);
+                let nm = format_ident!("_{}{}", x_name, i);
+                b.bind_named(&nm, e);
+                Some(quote!(#nm))
+            })
+            .collect(),
+    )
+}
+
 /// A factorisation of the reduced matrix `A`, bound in a body, that solves `A x = rhs` for any
 /// number of right-hand sides: Cramer's rule for a 2 × 2 system (one division, for the
 /// determinant, and a shorter critical path than two dependent pivots), an unrolled LDLᵀ
