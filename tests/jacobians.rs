@@ -386,3 +386,42 @@ fn jacobians_in_f32_agree_with_f64() {
         assert!(rel_m(&j32.u.cast(), &j64.u) < 1e-4);
     }
 }
+
+/// Off the tangent bundle too, the Jacobians are the exact derivatives of the emitted
+/// `forward_dynamics` as an ambient function: on the S¹ links written through the tangential
+/// rate `ω = (S q)ᵀ q̇`, `∂ω/∂q = (q̇₂, −q̇₁)` and `∂ω/∂q̇ = (−q₂, q₁)` (which on TS¹ are `ω q`
+/// and `S q`; a chain rule that used those would pass the tests on TS¹ and fail here).
+fn check_off_the_tangent_bundle<M, MD, const NQ: usize, const NU: usize>(seed: u64)
+where
+    M: Model<NQ, NU, Scalar = f64> + Default,
+    MD: Model<NQ, NU, Scalar = Dual64> + Default,
+{
+    let mut rng = Rng::new(seed);
+    for _ in 0..40 {
+        let mut m = M::default();
+        randomize(&mut m, &mut rng);
+        let md: MD = dual_model(&m);
+        let (q, qd) = state::<NQ>(M::MANIFOLDS, &mut rng);
+        // Near the manifold (A stays regular), in no way tangent.
+        let q = q + SVector::<f64, NQ>::from_fn(|_, _| rng.range(-0.1, 0.1));
+        let qd = qd + SVector::<f64, NQ>::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let u = SVector::<f64, NU>::from_fn(|_, _| rng.range(-2.0, 2.0));
+        let j: Jacobians<f64, NQ, NU> = m.forward_dynamics_jacobians(&q, &qd, &u);
+        assert_eq!(j.qdd, m.forward_dynamics(&q, &qd, &u), "{}: q̈", M::NAME);
+        let (dq, dqd, du) = dual_jacobians(&md, &q, &qd, &u);
+        let e = rel_m(&j.q, &dq)
+            .max(rel_m(&j.qd, &dqd))
+            .max(rel_m(&j.u, &du));
+        assert!(e < 1e-11, "{}: off TQ, against duals {e:e}", M::NAME);
+    }
+}
+
+#[test]
+fn jacobians_are_exact_off_the_tangent_bundle() {
+    check_off_the_tangent_bundle::<Conventional, Conventional<Dual64>, 4, 1>(11);
+    check_off_the_tangent_bundle::<Modified2Dof, Modified2Dof<Dual64>, 4, 1>(12);
+    check_off_the_tangent_bundle::<Lab, Lab<Dual64>, 4, 1>(13);
+    check_off_the_tangent_bundle::<Modified3Dof, Modified3Dof<Dual64>, 5, 1>(14);
+    check_off_the_tangent_bundle::<ArmTwoSpheres, ArmTwoSpheres<Dual64>, 8, 1>(15);
+    check_off_the_tangent_bundle::<FreeCircle, FreeCircle<Dual64>, 2, 0>(16);
+}
