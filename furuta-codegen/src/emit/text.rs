@@ -456,6 +456,21 @@ impl Render<'_> {
         let reduced = &mech.reduced;
         self.matrix_line("A", &reduced.a);
         self.matrix_line("c", &reduced.c);
+        // The tangential rates `c` is written in.
+        for i in (0..mech.links.len()).filter(|&i| mech.omega[i]) {
+            let s = crate::symbolic::poly::Sym::W(i as u16);
+            let (lhs, rhs) = match self.style() {
+                Style::Text => {
+                    let qi = &self.m.links[i].name;
+                    (self.p.names.plain(s), format!("(S {qi})^T {qi}'"))
+                }
+                Style::Latex => {
+                    let q = self.link_tex(i);
+                    (self.p.names.latex(s), format!("(S {q})^T \\dot{{{q}}}"))
+                }
+            };
+            self.line(&lhs, &rhs);
+        }
     }
 
     /// The closing of the `aligned` environment (LaTeX).
