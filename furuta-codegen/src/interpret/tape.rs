@@ -47,7 +47,9 @@ impl Env<'_> {
             Sym::Qd(l, k) => at(self.qd, l, k),
             Sym::Qdd(l, k) => at(self.qdd, l, k),
             // As the generated code binds it: `q_1 q̇_2 − q_2 q̇_1`.
-            Sym::W(l) => at(self.q, l, 0) * at(self.qd, l, 1) - at(self.q, l, 1) * at(self.qd, l, 0),
+            Sym::W(l) => {
+                at(self.q, l, 0) * at(self.qd, l, 1) - at(self.q, l, 1) * at(self.qd, l, 0)
+            }
         }
     }
 }

@@ -217,7 +217,8 @@ mod tests {
                 let mut expanded = p.clone();
                 for (l, _) in mech.omega.iter().enumerate().filter(|(_, &w)| w) {
                     let l = l as u16;
-                    expanded = expanded.substitute(Sym::W(l), &crate::symbolic::poly::omega_poly(l));
+                    expanded =
+                        expanded.substitute(Sym::W(l), &crate::symbolic::poly::omega_poly(l));
                 }
                 for &v in &vars {
                     let (d, e) = (p.total_diff(v), expanded.diff(v));
@@ -242,7 +243,8 @@ mod tests {
             assert_eq!(mech.omega, vec![true, true], "{name}");
             let plain = crate::mechanics::build_with(&m, &mut cx, false).expect("derives");
             assert!(
-                crate::emit::rust::system_ops(&m, &mech) < crate::emit::rust::system_ops(&m, &plain),
+                crate::emit::rust::system_ops(&m, &mech)
+                    < crate::emit::rust::system_ops(&m, &plain),
                 "{name}"
             );
         }

@@ -354,7 +354,11 @@ impl Jac<'_, '_> {
     /// The chain-rule terms of `B ∂w/∂x` through `ω_l` for a variable of link `l`, per
     /// ambient row: `(B ∂w/∂ω_l) ∂ω_l/∂x` with `∂ω/∂q = (q̇₂, −q̇₁)`, `∂ω/∂q̇ = (−q₂, q₁)`
     /// (`true` = subtracted).
-    fn chain(&mut self, v: &Var, bw: &[Vec<Option<TokenStream>>]) -> Vec<Option<(bool, TokenStream)>> {
+    fn chain(
+        &mut self,
+        v: &Var,
+        bw: &[Vec<Option<TokenStream>>],
+    ) -> Vec<Option<(bool, TokenStream)>> {
         let (l, minus, partial) = match v.sym {
             Sym::Q(l, m) | Sym::Qd(l, m) if self.mech.omega[l as usize] => {
                 let (q, qd) = &self.ids[l as usize];
