@@ -1,7 +1,8 @@
 //! Pass: a polynomial into the graph in factored form (greedy multivariate Horner scheme).
 //!
 //! The common content (rational gcd of the coefficients and the common monomial) is pulled out;
-//! then the symbol occurring in the most terms is factored out of those terms, recursively.
+//! then the symbol occurring in the most terms is factored out of those terms, recursively
+//! (ties broken by the cheaper factored form).
 //! Hash-consing in the graph then shares every repeated factor across all outputs.
 
 use crate::symbolic::graph::{Graph, Id};
@@ -68,6 +69,96 @@ fn divide(p: &Poly, c: &Coeff, m: &Monomial) -> Poly {
     out
 }
 
+/// Polynomials up to this many terms break ties of the greedy choice by the cost of the
+/// factored forms (beyond it the first symbol in order is taken: the look-ahead costs
+/// `O(ties · terms · depth)` per level).
+const LOOKAHEAD_TERMS: usize = 24;
+
+/// The symbols in the most terms of `rest` (at least two), in symbol order.
+fn most_frequent(rest: &Poly) -> Vec<Sym> {
+    let mut counts: BTreeMap<Sym, usize> = BTreeMap::new();
+    for (t, _) in rest.terms() {
+        for &(s, _) in t.factors() {
+            *counts.entry(s).or_default() += 1;
+        }
+    }
+    let best = counts.values().copied().max().unwrap_or(0);
+    if best < 2 {
+        return Vec::new();
+    }
+    counts
+        .into_iter()
+        .filter(|&(_, n)| n == best)
+        .map(|(s, _)| s)
+        .collect()
+}
+
+/// The symbol to factor out of `rest` (its content removed): one in the most terms; among
+/// several, the one whose factored form is cheapest (`L1 t + L2 x t` and `x (L2 t + g) + L1 t`
+/// tie on counts, but `t (L1 + L2 x) + g x` is shorter), then the first in symbol order.
+fn pick(rest: &Poly) -> Option<Sym> {
+    let ties = most_frequent(rest);
+    if ties.len() < 2 || rest.len() > LOOKAHEAD_TERMS {
+        return ties.first().copied();
+    }
+    ties.into_iter().min_by_key(|&s| split_cost(rest, s))
+}
+
+/// The terms of `rest` with `s`, divided by it, and those without.
+fn split(rest: &Poly, s: Sym) -> (Poly, Poly) {
+    let mut with = Poly::zero();
+    let mut without = Poly::zero();
+    for (t, k) in rest.terms() {
+        let e = t.degree(s);
+        if e > 0 {
+            with.add_term(t.with_degree(s, e - 1), k.clone());
+        } else {
+            without.add_term(t.clone(), k.clone());
+        }
+    }
+    (with, without)
+}
+
+/// The operations of `s · build(with) + build(without)` (see [`cost`]).
+fn split_cost(rest: &Poly, s: Sym) -> usize {
+    let (with, without) = split(rest, s);
+    let w = 1 + cost(&with);
+    if without.is_zero() {
+        w
+    } else {
+        w + 1 + cost(&without)
+    }
+}
+
+/// The multiplications and additions of the form [`build`] makes of `p`, without sharing and
+/// without look-ahead (ties go to the first symbol): an estimate to compare choices by.
+fn cost(p: &Poly) -> usize {
+    let term = |m: &Monomial, c: &Coeff| -> usize {
+        let factors: usize = m.factors().iter().map(|&(_, e)| e as usize).sum();
+        let coefficient = usize::from(!(c.is_one() || (-c).is_one()));
+        (factors + coefficient).saturating_sub(1)
+    };
+    if p.is_zero() {
+        return 0;
+    }
+    if p.len() == 1 {
+        let (m, c) = p.terms().next().expect("one term");
+        return term(m, c);
+    }
+    let (c, m) = content(p);
+    let rest = divide(p, &c, &m);
+    let outer = if c.is_one() && m.factors().is_empty() {
+        0
+    } else {
+        term(&m, &c) + 1
+    };
+    let inner = match most_frequent(&rest).first() {
+        None => rest.terms().map(|(t, k)| term(t, k)).sum::<usize>() + rest.len() - 1,
+        Some(&s) => split_cost(&rest, s),
+    };
+    outer + inner
+}
+
 /// Builds `p` into `g`, factored; returns its id.
 pub fn build(g: &mut Graph, p: &Poly) -> Id {
     // The expansion's work budget (`crate::limits`): each level visits the terms once.
@@ -80,34 +171,13 @@ pub fn build(g: &mut Graph, p: &Poly) -> Id {
     }
     let (c, m) = content(p);
     let rest = divide(p, &c, &m);
-    // The symbol in the most terms.
-    let mut counts: BTreeMap<Sym, usize> = BTreeMap::new();
-    for (t, _) in rest.terms() {
-        for &(s, _) in t.factors() {
-            *counts.entry(s).or_default() += 1;
-        }
-    }
-    let pick = counts
-        .iter()
-        .filter(|(_, &n)| n >= 2)
-        .max_by_key(|(s, &n)| (n, std::cmp::Reverse(**s)))
-        .map(|(s, _)| *s);
-    let inner = match pick {
+    let inner = match pick(&rest) {
         None => {
             let ids: Vec<Id> = rest.terms().map(|(t, k)| g.term(t, k)).collect();
             g.add(ids)
         }
         Some(s) => {
-            let mut with = Poly::zero();
-            let mut without = Poly::zero();
-            for (t, k) in rest.terms() {
-                let e = t.degree(s);
-                if e > 0 {
-                    with.add_term(t.with_degree(s, e - 1), k.clone());
-                } else {
-                    without.add_term(t.clone(), k.clone());
-                }
-            }
+            let (with, without) = split(&rest, s);
             let sid = g.sym(s);
             let q = build(g, &with);
             let sq = g.mul(vec![sid, q]);
