@@ -41,7 +41,7 @@ use crate::mechanics::{self, Mechanics};
 use crate::parse;
 use crate::symbolic::poly::{PMat, Poly, Sym};
 use proc_macro2::{Span, TokenStream};
-use solve::Pattern;
+use solve::Layout;
 
 /// A parameter of an interpreted model.
 #[derive(Clone, Debug)]
@@ -111,13 +111,8 @@ pub struct Interpreted {
     nu: usize,
     /// Size of each link's block of `w`.
     sizes: Vec<usize>,
-    /// `(i, j)` of the nonzeros of `A`'s lower triangle, in the system tape's order.
-    a_index: Vec<(usize, usize)>,
-    /// Which entries of `c` are nonzero.
-    c_nonzero: Vec<bool>,
-    /// `(k, i, j)`: the nonzeros of `∂A/∂q_k`, in the derivative tape's order.
-    da_index: Vec<(usize, usize, usize)>,
-    pattern: Pattern,
+    /// The emitter's plan of the solve and where its values are on the tapes.
+    layout: Layout,
     tapes: Tapes,
 }
 
@@ -272,24 +267,12 @@ impl Interpreted {
         let momentum_jac = jacobian_of(&momentum, &qs);
         let force_jac = jacobian_of(&tau, &qds);
 
-        // The reduced system, as `bind_system` puts it into one graph.
-        let r = &mech.reduced;
-        let n = r.a.rows;
-        let mut a_index = Vec::new();
-        let mut system: Vec<&Poly> = Vec::new();
-        let mut nonzero = vec![Vec::new(); n];
-        for (i, row) in nonzero.iter_mut().enumerate() {
-            for j in 0..=i {
-                let nz = !r.a.at(i, j).is_zero();
-                row.push(nz);
-                if nz {
-                    a_index.push((i, j));
-                    system.push(r.a.at(i, j));
-                }
-            }
-        }
-        let c_nonzero: Vec<bool> = (0..n).map(|i| !r.c.at(i, 0).is_zero()).collect();
-        system.extend((0..n).map(|i| r.c.at(i, 0)));
+        // The solved system, as `bind_system` puts it into one graph, in the emitter's plan.
+        let plan = crate::emit::rust::solve::Plan::choose(&names, mech);
+        let sol = plan.system(&mech.reduced);
+        let vars: Vec<Sym> = qs.iter().chain(&qds).chain(&us).copied().collect();
+        let (mut system, mut derivs) = (Vec::new(), Vec::new());
+        let layout = Layout::new(plan, &sol, &qs, &vars, &mut system, &mut derivs);
         let speeds: Vec<Poly> = mech
             .links
             .iter()
@@ -299,27 +282,7 @@ impl Interpreted {
             })
             .collect();
         system.extend(speeds.iter());
-
-        // Derivatives of A by every q, and of c by every variable.
-        let mut da: Vec<Poly> = Vec::new();
-        let mut da_index = Vec::new();
-        for (k, &s) in qs.iter().enumerate() {
-            for &(i, j) in &a_index {
-                let d = r.a.at(i, j).diff(s);
-                if !d.is_zero() {
-                    da_index.push((k, i, j));
-                    da.push(d);
-                }
-            }
-        }
-        let dc: Vec<Poly> = qs
-            .iter()
-            .chain(&qds)
-            .chain(&us)
-            .flat_map(|&s| (0..n).map(move |i| (i, s)))
-            .map(|(i, s)| r.c.at(i, 0).diff(s))
-            .collect();
-        let derivs: Vec<&Poly> = da.iter().chain(&dc).collect();
+        let derivs: Vec<&Poly> = derivs.iter().collect();
 
         let positions: Vec<&Poly> = mech.positions.iter().flat_map(|x| x.data.iter()).collect();
         let tapes = Tapes {
@@ -362,11 +325,8 @@ impl Interpreted {
             html: mathml::page(m, mech, &names, &doc_line(&m.attrs)),
             nq,
             nu,
-            sizes: r.sizes.clone(),
-            a_index,
-            c_nonzero,
-            da_index,
-            pattern: Pattern::new(nonzero),
+            sizes: mech.reduced.sizes.clone(),
+            layout,
             tapes,
         }
     }
@@ -546,27 +506,10 @@ impl Interpreted {
         out
     }
 
-    /// The reduced system at a state: `A`'s lower triangle (`None` at structural zeros), `c`, and
-    /// `|q̇_i|²` per link.
-    #[allow(clippy::type_complexity)]
-    fn system(
-        &self,
-        p: &[f64],
-        q: &[f64],
-        qd: &[f64],
-        u: &[f64],
-    ) -> (Vec<Vec<Option<f64>>>, Vec<Option<f64>>, Vec<f64>) {
+    /// The solved system at a state.
+    fn system(&self, p: &[f64], q: &[f64], qd: &[f64], u: &[f64]) -> solve::Values {
         let v = self.eval(&self.tapes.system, p, q, qd, &[], u);
-        let n = self.pattern.len();
-        let mut a: Vec<Vec<Option<f64>>> = (0..n).map(|i| vec![None; i + 1]).collect();
-        for (k, &(i, j)) in self.a_index.iter().enumerate() {
-            a[i][j] = Some(v[k]);
-        }
-        let nz = self.a_index.len();
-        let c = (0..n)
-            .map(|i| self.c_nonzero[i].then_some(v[nz + i]))
-            .collect();
-        (a, c, v[nz + n..].to_vec())
+        self.layout.values(&v)
     }
 
     /// `q̈_i = B_i w_i − |q̇_i|² q_i` for every link.
@@ -586,12 +529,13 @@ impl Interpreted {
         out
     }
 
-    /// Forward dynamics `q̈ = f(q, q̇, u)`: `A(q) w = c(q, q̇, u)` solved by the unrolled LDLᵀ
-    /// steps of the generated code, then `q̈_i = B_i w_i − |q̇_i|² q_i`.
+    /// Forward dynamics `q̈ = f(q, q̇, u)`: `A(q) w = c(q, q̇, u)` solved by the steps of the
+    /// generated code (its plan: eliminated blocks, Cramer's rule or LDLᵀ), then
+    /// `q̈_i = B_i w_i − |q̇_i|² q_i`.
     pub fn forward_dynamics(&self, p: &[f64], q: &[f64], qd: &[f64], u: &[f64]) -> Vec<f64> {
-        let (a, c, speeds) = self.system(p, q, qd, u);
-        let w = self.pattern.factorise(&a).solve(&c);
-        self.accelerations(q, &w, &speeds)
+        let s = self.system(p, q, qd, u);
+        let w = self.layout.solve(&s).w;
+        self.accelerations(q, &w, &s.speeds)
     }
 
     /// The forward dynamics with its exact Jacobians, from the same reduced system:
@@ -604,34 +548,18 @@ impl Interpreted {
         qd: &[f64],
         u: &[f64],
     ) -> Jacobians {
-        let (a, c, speeds) = self.system(p, q, qd, u);
-        let ldl = self.pattern.factorise(&a);
-        let w = ldl.solve(&c);
-        let qdd = self.accelerations(q, &w, &speeds);
+        let s = self.system(p, q, qd, u);
+        let sol = self.layout.solve(&s);
+        let speeds = &s.speeds;
+        let qdd = self.accelerations(q, &sol.w, speeds);
         let d = self.eval(&self.tapes.system_derivatives, p, q, qd, &[], u);
-        let n = self.pattern.len();
         let (nq, nu) = (self.nq, self.nu);
-        let wv: Vec<f64> = w.iter().map(|x| x.unwrap_or(0.0)).collect();
-        // (∂A/∂q_k) w for every k.
-        let mut daw = vec![vec![0.0; n]; nq];
-        for (t, &(k, i, j)) in self.da_index.iter().enumerate() {
-            daw[k][i] += d[t] * wv[j];
-            if i != j {
-                daw[k][j] += d[t] * wv[i];
-            }
-        }
-        let dc = &d[self.da_index.len()..];
+        let wv: Vec<f64> = sol.w.iter().map(|x| x.unwrap_or(0.0)).collect();
         let mut jq = vec![0.0; nq * nq];
         let mut jqd = vec![0.0; nq * nq];
         let mut ju = vec![0.0; nq * nu];
         for x in 0..nq + nq + nu {
-            let rhs: Vec<Option<f64>> = (0..n)
-                .map(|i| {
-                    let v = dc[x * n + i] - if x < nq { daw[x][i] } else { 0.0 };
-                    Some(v)
-                })
-                .collect();
-            let dw: Vec<Option<f64>> = ldl.solve(&rhs);
+            let dw = self.layout.derivative(&s, &sol, &d, nq, x);
             let mut col = Vec::with_capacity(nq);
             let mut wo = 0;
             for (l, m) in self.manifolds.iter().enumerate() {

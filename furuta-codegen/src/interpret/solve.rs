@@ -1,244 +1,378 @@
-//! The factorisation and solve of the reduced system `A w = c`, step for step as the emitter
-//! unrolls them: Cramer's rule for a 2 × 2 system, otherwise an LDLᵀ with the same fill-reducing
-//! elimination order, the same structural zeros skipped, the same operations in the same order.
+//! Where the values of the solved system sit on the interpreter's tapes. The solve itself is
+//! the emitter's: the same [`Plan`] (eliminated blocks, order, Cramer or LDLᵀ) and the same
+//! routines, run in `f64` ([`F64`]), so the interpreter performs the generated code's
+//! operations in its order.
 
-use std::collections::BTreeSet;
+use crate::emit::rust::solve::{Plan, Solved, F64};
+use crate::symbolic::poly::{Poly, Sym};
 
-/// The structure of `A`: which entries of its lower triangle are nonzero polynomials, and the
-/// elimination order chosen from them.
+/// The positions of the solved system's polynomials on the system tape and of their
+/// derivatives on the derivative tape.
 #[derive(Clone, Debug)]
-pub struct Pattern {
-    /// `nonzero[i][j]` for `j ≤ i`.
-    nonzero: Vec<Vec<bool>>,
-    /// The elimination order (a permutation of `0..n`).
-    order: Vec<usize>,
+pub struct Layout {
+    plan: Plan,
+    /// `(i, j)` of the nonzeros of the solved matrix's lower triangle, in tape order.
+    a_index: Vec<(usize, usize)>,
+    /// Which entries of the solved right-hand side are nonzero.
+    c_nonzero: Vec<bool>,
+    /// Per eliminated block and row: which entries of `A_k,kept` are nonzero, and `c_k`.
+    back: Vec<Vec<(Vec<bool>, bool)>>,
+    /// `(k, i, j)`: the nonzeros of `∂Â/∂q_k`, in the derivative tape's order.
+    da_index: Vec<(usize, usize, usize)>,
+    /// `(k, b, t, r)`: the nonzeros of `∂A_k,kept/∂q_k`, after those of `∂Â`.
+    dba_index: Vec<(usize, usize, usize, usize)>,
 }
 
-impl Pattern {
-    /// The pattern of a symmetric matrix from its lower triangle's structural nonzeros.
-    pub fn new(nonzero: Vec<Vec<bool>>) -> Pattern {
-        let order = elimination_order(&nonzero);
-        Pattern { nonzero, order }
-    }
-
-    /// Size of the system.
-    pub fn len(&self) -> usize {
-        self.nonzero.len()
-    }
-
-    /// The elimination order.
-    #[cfg(test)]
-    pub fn order(&self) -> &[usize] {
-        &self.order
-    }
-
-    /// Factorises `A` as the emitter does; `a[i][j]` (`j ≤ i`) holds the lower triangle,
-    /// structural zeros being `None`.
-    pub fn factorise(&self, a: &[Vec<Option<f64>>]) -> Factorisation {
-        if let [r0, r1] = a {
-            if let (Some(a00), Some(a11)) = (r0[0], r1[1]) {
-                let a10 = r1[0];
-                let det = match a10 {
-                    Some(a10) => a00 * a11 - a10 * a10,
-                    None => a00 * a11,
-                };
-                return Factorisation::Cramer {
-                    a00,
-                    a10,
-                    a11,
-                    inv_det: 1.0 / det,
-                };
-            }
-        }
-        Factorisation::Ldl(self.ldl(a))
-    }
-
-    /// Factorises `P A Pᵀ = L D Lᵀ`.
-    fn ldl(&self, a: &[Vec<Option<f64>>]) -> Ldl {
-        let n = self.len();
-        let order = &self.order;
-        let at = |i: usize, j: usize| a[order[i].max(order[j])][order[i].min(order[j])];
-        let mut l: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
-        let mut e: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
-        let mut inv_d = Vec::with_capacity(n);
-        for j in 0..n {
-            let subs: Vec<f64> = (0..j).filter_map(|k| Some(l[j][k]? * e[j][k]?)).collect();
-            let dj = sum_into(at(j, j), &subs).unwrap_or(0.0);
-            inv_d.push(1.0 / dj);
-            for i in j + 1..n {
-                let subs: Vec<f64> = (0..j).filter_map(|k| Some(l[i][k]? * e[j][k]?)).collect();
-                if let Some(eij) = sum_into(at(i, j), &subs) {
-                    l[i][j] = Some(eij * inv_d[j]);
-                    e[i][j] = Some(eij);
-                }
-            }
-        }
-        Ldl {
-            order: order.clone(),
-            l,
-            inv_d,
-        }
-    }
+/// The solved system at a state.
+pub struct Values {
+    /// The lower triangle of the solved matrix (`None` at structural zeros).
+    pub a: Vec<Vec<Option<f64>>>,
+    /// Its right-hand side.
+    pub c: Vec<Option<f64>>,
+    /// `1/μ` per eliminated block.
+    pub inv_mu: Vec<f64>,
+    /// `A_k,kept` per eliminated block and row.
+    pub back_a: Vec<Vec<Vec<Option<f64>>>>,
+    /// `c_k` per eliminated block and row.
+    pub back_c: Vec<Vec<Option<f64>>>,
+    /// `|q̇_i|²` per link.
+    pub speeds: Vec<f64>,
 }
 
-/// `base − s₁ − s₂ − …` (or `−s₁ − …` without a base); `None` when there is nothing.
-fn sum_into(base: Option<f64>, subs: &[f64]) -> Option<f64> {
-    let mut acc = base;
-    for &s in subs {
-        acc = Some(match acc {
-            Some(a) => a - s,
-            None => -s,
-        });
-    }
-    acc
+/// The solution of the solved system at a state, and all of `w`.
+pub struct Solution {
+    /// The factorisation.
+    pub factors: crate::emit::rust::solve::Factors<f64>,
+    /// The solution in kept indices.
+    pub x: Vec<Option<f64>>,
+    /// All of `w`.
+    pub w: Vec<Option<f64>>,
 }
 
-/// Greedy minimum degree on the graph of the nonzeros, ties broken by the lower index (the
-/// emitter's order, so that a dense matrix keeps its natural order).
-fn elimination_order(nonzero: &[Vec<bool>]) -> Vec<usize> {
-    let n = nonzero.len();
-    let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
-    for i in 0..n {
-        for j in 0..i {
-            if nonzero[i][j] {
-                adj[i].insert(j);
-                adj[j].insert(i);
-            }
-        }
-    }
-    let mut left: BTreeSet<usize> = (0..n).collect();
-    let mut order = Vec::with_capacity(n);
-    while let Some(&p) = left.iter().min_by_key(|&&i| (adj[i].len(), i)) {
-        left.remove(&p);
-        order.push(p);
-        let nb: Vec<usize> = adj[p].iter().copied().collect();
-        for &x in &nb {
-            adj[x].remove(&p);
-            for &y in &nb {
-                if x != y {
-                    adj[x].insert(y);
-                }
-            }
-        }
-    }
-    order
-}
-
-/// A factorisation of the reduced matrix, as the emitter unrolls it.
-#[derive(Clone, Debug)]
-pub enum Factorisation {
-    /// `A⁻¹ = adj(A) / det A` for a 2 × 2 system with both diagonal entries nonzero.
-    Cramer {
-        /// `A₀₀`.
-        a00: f64,
-        /// `A₁₀`, `None` when structurally zero.
-        a10: Option<f64>,
-        /// `A₁₁`.
-        a11: f64,
-        /// `1 / (A₀₀ A₁₁ − A₁₀²)`.
-        inv_det: f64,
-    },
-    /// `P A Pᵀ = L D Lᵀ`.
-    Ldl(Ldl),
-}
-
-impl Factorisation {
-    /// Solves `A x = rhs` (`None` entries are structural zeros); the result is `None` where it is
-    /// structurally zero.
-    pub fn solve(&self, rhs: &[Option<f64>]) -> Vec<Option<f64>> {
-        match self {
-            Factorisation::Ldl(l) => l.solve(rhs),
-            Factorisation::Cramer {
-                a00,
-                a10,
-                a11,
-                inv_det,
-            } => {
-                // `x0 = (a11 r0 − a10 r1) / det`, `x1 = (a00 r1 − a10 r0) / det`.
-                let row = |diag: f64, own: Option<f64>, other: Option<f64>| {
-                    let off = a10.zip(other).map(|(a, r)| a * r);
-                    let num = match (own.map(|r| diag * r), off) {
-                        (Some(p), Some(q)) => Some(p - q),
-                        (Some(p), None) => Some(p),
-                        (None, Some(q)) => Some(-q),
-                        (None, None) => None,
-                    };
-                    num.map(|n| n * inv_det)
-                };
-                vec![row(*a11, rhs[0], rhs[1]), row(*a00, rhs[1], rhs[0])]
-            }
-        }
-    }
-}
-
-/// A factorisation `P A Pᵀ = L D Lᵀ`.
-#[derive(Clone, Debug)]
-pub struct Ldl {
-    order: Vec<usize>,
-    l: Vec<Vec<Option<f64>>>,
-    inv_d: Vec<f64>,
-}
-
-impl Ldl {
-    /// Solves `A x = rhs` (`None` entries are structural zeros); the result is `None` where it is
-    /// structurally zero.
-    pub fn solve(&self, rhs: &[Option<f64>]) -> Vec<Option<f64>> {
-        let n = rhs.len();
-        let (order, l) = (&self.order, &self.l);
-        let mut y: Vec<Option<f64>> = Vec::with_capacity(n);
+impl Layout {
+    /// The layout of a plan's system; pushes the system's polynomials (in the emitter's order:
+    /// the matrix, the right-hand side, then per block `μ` and its rows) onto `system` and
+    /// their derivatives (`∂Â/∂q`, `∂A_k,kept/∂q`, then `∂ĉ/∂x`, `∂c_k/∂x` for `x` in `vars`) onto
+    /// `derivs`.
+    pub fn new<'m>(
+        plan: Plan,
+        sol: &Solved<'m>,
+        qs: &[Sym],
+        vars: &[Sym],
+        system: &mut Vec<&'m Poly>,
+        derivs: &mut Vec<Poly>,
+    ) -> Layout {
+        let n = sol.a.rows;
+        let mut a_index = Vec::new();
         for i in 0..n {
-            let subs: Vec<f64> = (0..i).filter_map(|k| Some(l[i][k]? * y[k]?)).collect();
-            y.push(sum_into(rhs[order[i]], &subs));
+            for j in 0..=i {
+                if !sol.a.at(i, j).is_zero() {
+                    a_index.push((i, j));
+                    system.push(sol.a.at(i, j));
+                }
+            }
         }
-        let mut v: Vec<Option<f64>> = vec![None; n];
-        let mut x: Vec<Option<f64>> = vec![None; n];
-        for i in (0..n).rev() {
-            let subs: Vec<f64> = (i + 1..n).filter_map(|k| Some(l[k][i]? * v[k]?)).collect();
-            v[i] = sum_into(y[i].map(|yi| yi * self.inv_d[i]), &subs);
-            x[order[i]] = v[i];
+        let c_nonzero = (0..n).map(|i| !sol.c.at(i, 0).is_zero()).collect();
+        system.extend((0..n).map(|i| sol.c.at(i, 0)));
+        let mut back = Vec::new();
+        for (mu, rows, cs) in &sol.back {
+            system.push(mu);
+            let mut b = Vec::new();
+            for (row, ct) in rows.iter().zip(cs) {
+                system.extend(row.iter().copied());
+                system.push(ct);
+                b.push((row.iter().map(|p| !p.is_zero()).collect(), !ct.is_zero()));
+            }
+            back.push(b);
         }
-        x
+        let mut da_index = Vec::new();
+        for (k, &s) in qs.iter().enumerate() {
+            for &(i, j) in &a_index {
+                let d = sol.a.at(i, j).diff(s);
+                if !d.is_zero() {
+                    da_index.push((k, i, j));
+                    derivs.push(d);
+                }
+            }
+        }
+        let mut dba_index = Vec::new();
+        for (k, &s) in qs.iter().enumerate() {
+            for (bi, (_, rows, _)) in sol.back.iter().enumerate() {
+                for (t, row) in rows.iter().enumerate() {
+                    for (r, p) in row.iter().enumerate() {
+                        let d = p.diff(s);
+                        if !d.is_zero() {
+                            dba_index.push((k, bi, t, r));
+                            derivs.push(d);
+                        }
+                    }
+                }
+            }
+        }
+        for &s in vars {
+            derivs.extend((0..n).map(|i| sol.c.at(i, 0).diff(s)));
+            for (_, _, cs) in &sol.back {
+                derivs.extend(cs.iter().map(|c| c.diff(s)));
+            }
+        }
+        Layout {
+            plan,
+            a_index,
+            c_nonzero,
+            back,
+            da_index,
+            dba_index,
+        }
+    }
+
+    /// Size of the solved system.
+    pub fn len(&self) -> usize {
+        self.c_nonzero.len()
+    }
+
+    /// Number of `c_k` rows of the eliminated blocks.
+    fn back_rows(&self) -> usize {
+        self.back.iter().map(Vec::len).sum()
+    }
+
+    /// The solved system from the system tape's values.
+    pub fn values(&self, v: &[f64]) -> Values {
+        let n = self.len();
+        let mut a: Vec<Vec<Option<f64>>> = (0..n).map(|i| vec![None; i + 1]).collect();
+        for (k, &(i, j)) in self.a_index.iter().enumerate() {
+            a[i][j] = Some(v[k]);
+        }
+        let mut k = self.a_index.len();
+        let c = (0..n)
+            .map(|i| self.c_nonzero[i].then_some(v[k + i]))
+            .collect();
+        k += n;
+        let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
+        for rows in &self.back {
+            inv_mu.push(1.0 / v[k]);
+            k += 1;
+            let (mut ba, mut bc) = (Vec::new(), Vec::new());
+            for (nz, cnz) in rows {
+                ba.push(
+                    nz.iter()
+                        .enumerate()
+                        .map(|(r, &z)| z.then_some(v[k + r]))
+                        .collect(),
+                );
+                k += nz.len();
+                bc.push(cnz.then_some(v[k]));
+                k += 1;
+            }
+            back_a.push(ba);
+            back_c.push(bc);
+        }
+        Values {
+            a,
+            c,
+            inv_mu,
+            back_a,
+            back_c,
+            speeds: v[k..].to_vec(),
+        }
+    }
+
+    /// Factorises and solves the system as the generated code does, then substitutes back.
+    pub fn solve(&self, s: &Values) -> Solution {
+        let p = &self.plan;
+        let factors = p.factorise(&mut F64, &s.a);
+        let x = p.solve(&mut F64, &factors, &s.c, ("y", "w"));
+        let w = p.back_substitute(&mut F64, &s.back_c, &s.back_a, &s.inv_mu, &x, "w");
+        Solution { factors, x, w }
+    }
+
+    /// `∂w/∂x_v` for variable `v` (`nq` positions first, then the others), from the derivative
+    /// tape's values `d`: `Â ∂x = ∂ĉ − (∂Â) x`, then the back substitution
+    /// `∂w_k = (∂c_k − (∂A_kr) x − A_kr ∂x) / μ_k`.
+    pub fn derivative(
+        &self,
+        s: &Values,
+        sol: &Solution,
+        d: &[f64],
+        nq: usize,
+        v: usize,
+    ) -> Vec<Option<f64>> {
+        let n = self.len();
+        let x: Vec<f64> = sol.x.iter().map(|x| x.unwrap_or(0.0)).collect();
+        let mut daw = vec![0.0; n];
+        let mut dbw: Vec<Vec<f64>> = self.back.iter().map(|r| vec![0.0; r.len()]).collect();
+        if v < nq {
+            for (t, &(k, i, j)) in self.da_index.iter().enumerate() {
+                if k == v {
+                    daw[i] += d[t] * x[j];
+                    if i != j {
+                        daw[j] += d[t] * x[i];
+                    }
+                }
+            }
+            let o = self.da_index.len();
+            for (t, &(k, bi, row, r)) in self.dba_index.iter().enumerate() {
+                if k == v {
+                    dbw[bi][row] += d[o + t] * x[r];
+                }
+            }
+        }
+        let base = self.da_index.len()
+            + self.dba_index.len()
+            + v * (n + self.back_rows());
+        let rhs: Vec<Option<f64>> = (0..n).map(|i| Some(d[base + i] - daw[i])).collect();
+        let dx = self.plan.solve(&mut F64, &sol.factors, &rhs, ("y", "w"));
+        let mut k = base + n;
+        let mut back_base = Vec::new();
+        for rows in &dbw {
+            back_base.push(
+                rows.iter()
+                    .enumerate()
+                    .map(|(t, r)| Some(d[k + t] - r))
+                    .collect(),
+            );
+            k += rows.len();
+        }
+        self.plan
+            .back_substitute(&mut F64, &back_base, &s.back_a, &s.inv_mu, &dx, "w")
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::check::{self, Checked};
+    use super::{Layout, Plan};
+    use crate::interpret::{Interpreted, Tape};
+    use crate::mechanics::{self, Mechanics};
+    use crate::parse;
+    use crate::symbolic::poly::{Poly, Sym};
 
-    #[test]
-    fn solves_a_sparse_symmetric_system() {
-        // A = [[4, 1, 0], [1, 3, 0], [0, 0, 2]]; the third unknown decouples.
-        let nz = vec![vec![true], vec![true, true], vec![false, false, true]];
-        let p = Pattern::new(nz);
-        let a = vec![
-            vec![Some(4.0)],
-            vec![Some(1.0), Some(3.0)],
-            vec![None, None, Some(2.0)],
-        ];
-        let ldl = p.factorise(&a);
-        let x = ldl.solve(&[Some(1.0), Some(2.0), Some(4.0)]);
-        let x: Vec<f64> = x.into_iter().map(|v| v.unwrap_or(0.0)).collect();
-        // By Cramer's rule: det = 11, x0 = (3 − 2)/11, x1 = (8 − 1)/11, x2 = 2.
-        assert!((x[0] - 1.0 / 11.0).abs() < 1e-15);
-        assert!((x[1] - 7.0 / 11.0).abs() < 1e-15);
-        assert!((x[2] - 2.0).abs() < 1e-15);
-        // The decoupled unknown goes first (degree 0).
-        assert_eq!(p.order(), &[2, 0, 1]);
+    fn derive(src: &str) -> (Checked, Mechanics) {
+        let model = parse::parse_model(src.parse().unwrap()).unwrap();
+        let mut cx = Default::default();
+        let checked = check::check(model, &mut cx).unwrap();
+        let mech = mechanics::build(&checked, &mut cx).unwrap();
+        (checked, mech)
     }
 
+    /// A state on `TQ` from a small deterministic generator.
+    fn state(mech: &Mechanics, seed: &mut u64) -> (Vec<f64>, Vec<f64>) {
+        let mut next = || {
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (mut q, mut qd) = (Vec::new(), Vec::new());
+        for l in &mech.links {
+            let v: Vec<f64> = l.q.iter().map(|_| next()).collect();
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let v: Vec<f64> = v.iter().map(|x| x / norm).collect();
+            let r: Vec<f64> = l.q.iter().map(|_| 2.0 * next()).collect();
+            let dot: f64 = r.iter().zip(&v).map(|(a, b)| a * b).sum();
+            qd.extend(r.iter().zip(&v).map(|(a, b)| a - dot * b));
+            q.extend(v);
+        }
+        (q, qd)
+    }
+
+    /// Evaluates a polynomial at a state.
+    fn eval(mech: &Mechanics, p: &Poly, par: &[f64], q: &[f64], qd: &[f64], u: &[f64]) -> f64 {
+        let offs: Vec<usize> = mech
+            .links
+            .iter()
+            .scan(0, |acc, l| {
+                let o = *acc;
+                *acc += l.q.len();
+                Some(o)
+            })
+            .collect();
+        p.eval(&|s| match s {
+            Sym::Param(i) => par[i as usize],
+            Sym::Input(i) => u[i as usize],
+            Sym::Q(l, k) => q[offs[l as usize] + k as usize],
+            Sym::Qd(l, k) => qd[offs[l as usize] + k as usize],
+            _ => f64::NAN,
+        })
+    }
+
+    const M3: &str = r#"::furuta_core;
+        /// Modified 3-DOF.
+        pub model M3 {
+            parameters { m1: mass = 0.2, m2: mass = 0.1, L1: length = 0.3, L2: length = 0.25, g: real = 9.81 }
+            links { q1: S1, q2: S2 }
+            masses { a: m1 at L1 * C * q1, b: m2 at L1 * C * q1 + L2 * q2 }
+            gravity g;
+            torques { u on q1 }
+        }"#;
+
+    /// Every S² block of a double spherical pendulum is `μ I`, but they are coupled: one is
+    /// eliminated.
+    const DSP: &str = r#"::furuta_core;
+        /// Double spherical pendulum.
+        pub model Dsp {
+            parameters { m1: mass = 0.7, m2: mass = 0.4, l1: length = 0.9, l2: length = 0.6, g: real = 9.81 }
+            links { q1: S2, q2: S2 }
+            masses { a: m1 at l1 * q1, b: m2 at l1 * q1 + l2 * q2 }
+            gravity g;
+        }"#;
+
+    /// The S² block of this pendulum is `m2 L2² (I + 3 e3 e3ᵀ)` before projection: not a multiple
+    /// of the identity, so it is never eliminated.
+    const ANISOTROPIC: &str = r#"::furuta_core;
+        /// An anisotropic spherical link.
+        pub model Aniso {
+            parameters { m1: mass = 0.2, m2: mass = 0.1, L1: length = 0.3, L2: length = 0.25, g: real = 9.81 }
+            links { q1: S1, q2: S2 }
+            masses { a: m1 at L1 * C * q1, b: m2 at L1 * C * q1 + L2 * q2 + L2 * (e3^T * q2) * e3 }
+            gravity g;
+            torques { u on q1 }
+        }"#;
+
+    /// The planned solve, with and without the eliminated blocks, satisfies the full reduced
+    /// system `A w = c` at random states, which a wrong elimination or back substitution would
+    /// not; the model's own plan eliminates exactly where expected.
     #[test]
-    fn a_two_by_two_system_is_solved_by_cramers_rule() {
-        // A = [[4, 1], [1, 3]]: the residual of the solution vanishes, with and without A₁₀.
-        let p = Pattern::new(vec![vec![true], vec![true, true]]);
-        let a = vec![vec![Some(4.0)], vec![Some(1.0), Some(3.0)]];
-        let f = p.factorise(&a);
-        assert!(matches!(f, Factorisation::Cramer { .. }));
-        let x = f.solve(&[Some(1.0), Some(2.0)]);
-        let (x0, x1) = (x[0].unwrap(), x[1].unwrap());
-        assert!((4.0 * x0 + x1 - 1.0).abs() < 1e-15 && (x0 + 3.0 * x1 - 2.0).abs() < 1e-15);
-        // A structurally zero right-hand side entry and a diagonal matrix.
-        let p = Pattern::new(vec![vec![true], vec![false, true]]);
-        let f = p.factorise(&[vec![Some(2.0)], vec![None, Some(5.0)]]);
-        assert_eq!(f.solve(&[None, Some(10.0)]), vec![None, Some(2.0)]);
+    fn the_planned_solve_satisfies_the_full_system() {
+        let mut seed = 7;
+        for (src, candidate, chosen) in [
+            (M3, true, Some(true)),
+            (DSP, true, None),
+            (ANISOTROPIC, false, Some(false)),
+        ] {
+            let (checked, mech) = derive(src);
+            let r = &mech.reduced;
+            assert_eq!(r.elimination.is_some(), candidate, "{src}");
+            let m = Interpreted::new(&checked, &mech);
+            if let Some(chosen) = chosen {
+                assert_eq!(m.layout.plan.eliminates(), chosen, "{src}");
+            }
+            let par = m.defaults();
+            let u = vec![0.3; m.nu()];
+            let plans = [Some(Plan::full(r)), Plan::eliminated(r)];
+            for plan in plans.into_iter().flatten() {
+                let sol = plan.system(r);
+                let (mut system, mut derivs) = (Vec::new(), Vec::new());
+                let layout = Layout::new(plan.clone(), &sol, &[], &[], &mut system, &mut derivs);
+                let tape = Tape::new(&system);
+                for _ in 0..20 {
+                    let (q, qd) = state(&mech, &mut seed);
+                    let v = m.eval(&tape, &par, &q, &qd, &[], &u);
+                    let w: Vec<f64> = layout
+                        .solve(&layout.values(&v))
+                        .w
+                        .iter()
+                        .map(|x| x.unwrap_or(0.0))
+                        .collect();
+                    for i in 0..w.len() {
+                        let lhs: f64 = (0..w.len())
+                            .map(|j| eval(&mech, r.a.at(i, j), &par, &q, &qd, &u) * w[j])
+                            .sum();
+                        let rhs = eval(&mech, r.c.at(i, 0), &par, &q, &qd, &u);
+                        assert!(
+                            (lhs - rhs).abs() < 1e-12 * (1.0 + rhs.abs()),
+                            "{src} {plan:?}: row {i}: {lhs} vs {rhs}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

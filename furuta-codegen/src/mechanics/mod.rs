@@ -21,11 +21,13 @@
 //! inputs (`forces`), the equations and the reduced system (`reduce`); then the checks of
 //! `validate` (coefficients within `f64`, a mass matrix regular somewhere).
 
+mod eliminate;
 mod forces;
 mod lower;
 mod reduce;
 mod validate;
 
+pub use eliminate::{Eliminated, Elimination};
 pub use lower::{fixed, hat, link_symbols, lower};
 
 use crate::check::{Checked, Manifold, RotationKind};
@@ -72,6 +74,9 @@ pub struct Reduced {
     pub a: PMat,
     /// The right-hand side `c`.
     pub c: PMat,
+    /// The elimination of its constant `μ I` diagonal blocks, when some block qualifies (the
+    /// emitter decides whether to use it; see [`eliminate`]).
+    pub elimination: Option<Elimination>,
 }
 
 /// The rotational kinetic energy of the bodies as weighted "axis points": a body with rotation

@@ -52,6 +52,7 @@ pub(super) fn reduce(
         .collect();
     let mut a = PMat::zeros(n, n);
     let mut c = PMat::zeros(n, 1);
+    let mut ambient = Vec::with_capacity(nl);
     for i in 0..nl {
         for j in i..nl {
             let mut blk = basis[i].transpose().mul(&blocks[i][j]).mul(&basis[j]);
@@ -76,6 +77,14 @@ pub(super) fn reduce(
         for r in 0..sizes[i] {
             *c.at_mut(offs[i] + r, 0) = links.tangent(ci.at(r, 0));
         }
+        ambient.push(rhs);
     }
-    Reduced { sizes, a, c }
+    let mut reduced = Reduced {
+        sizes,
+        a,
+        c,
+        elimination: None,
+    };
+    reduced.elimination = super::eliminate::eliminate(links, &basis, blocks, &ambient, &reduced);
+    reduced
 }

@@ -378,6 +378,34 @@ impl<'n> Body<'n> {
         }
     }
 
+    /// `1 / root`, counted: in a prepared form, a parameter-only root's reciprocal is a slot
+    /// computed by `prepare()` (the division leaves the call).
+    pub fn reciprocal(&mut self, id: Id) -> TokenStream {
+        let one = Coeff::one();
+        if self.lifted.is_some() && self.is_param_only(id) {
+            let e = match self.lifted {
+                Some(l) => {
+                    let mut l = l.borrow_mut();
+                    let k = const_name(&one);
+                    l.consts.insert(one);
+                    let d = self.render_param(id, &mut l);
+                    quote!((#k / #d))
+                }
+                None => TokenStream::new(),
+            };
+            return self.read_slot(e);
+        }
+        let d = self.expr(id);
+        let compound = matches!(self.g.node(id), Node::Add(_) | Node::Mul(_) | Node::Pow(..));
+        let d = if compound && !self.bound.contains_key(&id) {
+            quote!((#d))
+        } else {
+            d
+        };
+        let k = self.konst(&one);
+        self.div(&k, &d)
+    }
+
     /// Splits a product into (sign, |coefficient|, other factors).
     fn split_product(&self, ch: &[Id]) -> (bool, Option<Coeff>, Vec<Id>) {
         let mut neg = false;

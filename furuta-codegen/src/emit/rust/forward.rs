@@ -2,24 +2,38 @@
 
 use super::body::Body;
 use super::reduced::{accelerations, bind_system, link_idents};
-use super::solve::Factorisation;
+use super::solve::Plan;
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
 use quote::quote;
 
-/// `forward_dynamics`: the reduced system, its LDLᵀ solve, and the accelerations.
+/// `forward_dynamics`: the reduced system (its `μ I` blocks eliminated where that is shorter),
+/// its solve, and the accelerations.
 pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
     forward_in(ctx, Body::new(names), names, mech)
 }
 
-/// `forward_dynamics` emitted into a given (plain or prepared) body.
-pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mechanics) -> Method {
+/// `forward_dynamics` emitted into a given (plain or prepared) body, in the model's plan.
+pub(super) fn forward_in(ctx: &EmitCtx, b: Body, names: &Names, mech: &Mechanics) -> Method {
+    forward_with(ctx, b, names, mech, &Plan::choose(names, mech))
+}
+
+/// `forward_dynamics` emitted into a given body with a given plan: the solved system, its
+/// factorisation and solve, the back substitution of the eliminated blocks, the accelerations.
+pub(super) fn forward_with(
+    ctx: &EmitCtx,
+    mut b: Body,
+    names: &Names,
+    mech: &Mechanics,
+    plan: &Plan,
+) -> Method {
     let vq = vec_ty(ctx, ctx.nq);
     let vu = vec_ty(ctx, names.inputs.len());
-    let (sys, _) = bind_system(&mut b, mech, &[]);
-    let ldl = Factorisation::new(&mut b, &sys.a);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
+    let (sys, _) = bind_system(&mut b, mech, plan, &[]);
+    let f = plan.factorise(&mut b, &sys.a);
+    let x = plan.solve(&mut b, &f, &sys.c, ("y", "w"));
+    let w = plan.back_substitute(&mut b, &sys.back_c, &sys.back_a, &sys.inv_mu, &x, "w");
     let ids = link_idents(&mut b, names, mech);
     let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let (body, ops) = b.finish(ctx);

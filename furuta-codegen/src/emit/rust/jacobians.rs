@@ -1,19 +1,22 @@
-//! The exact Jacobians of the forward dynamics, from the same reduced system.
+//! The exact Jacobians of the forward dynamics, from the same solved system.
 //!
-//! With `A w = c`, `A ∂w/∂x = ∂c/∂x − (∂A/∂x) w` reuses the factorisation of `A` (one more
-//! substitution per variable), and `∂q̈_i/∂x = (∂B_i/∂x) w_i + B_i ∂w_i/∂x − ∂(|q̇_i|² q_i)/∂x`.
-//! The polynomials `∂A/∂q_k`, `∂c/∂x` are exact derivatives of the emitted `A` and `c`, built
-//! into the same graph; structural zeros are skipped.
+//! With the solved system `Â x = ĉ` (the reduced `A w = c`, or its kept rows after the
+//! elimination of `μ I` blocks), `Â ∂x/∂v = ∂ĉ/∂v − (∂Â/∂v) x` reuses the factorisation of `Â`
+//! (one more substitution per variable), the eliminated blocks follow from differentiating
+//! their back substitution, `∂w_k/∂v = (∂c_k/∂v − (∂A_kr/∂v) x − A_kr ∂x/∂v) / μ_k`, and
+//! `∂q̈_i/∂v = (∂B_i/∂v) w_i + B_i ∂w_i/∂v − ∂(|q̇_i|² q_i)/∂v`. The polynomials are exact
+//! derivatives of those the forward dynamics emits, built into the same graph; structural
+//! zeros are skipped.
 
 use super::body::Body;
 use super::reduced::{
     accelerations, bind_system, link_idents, reduced_offsets, tangent_map, System,
 };
-use super::solve::{signed_sum, sum_into, Factorisation};
+use super::solve::{signed_sum, sum_into, Factors, Plan, Solved};
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::check::Manifold;
 use crate::emit::names::Names;
-use crate::mechanics::{Mechanics, Reduced};
+use crate::mechanics::Mechanics;
 use crate::symbolic::graph::Id;
 use crate::symbolic::poly::{Coeff, Poly, Sym};
 use num_traits::One;
@@ -61,24 +64,54 @@ fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
     vars
 }
 
-/// Per variable, the nonzero `∂c_i/∂x` and `∂a_ij/∂x` (`j ≤ i`), as indices into `polys`.
+/// Per variable, the nonzero `∂ĉ_i/∂x` and `∂â_ij/∂x` (`j ≤ i`) of the solved system, and
+/// those of the back substitution, as indices into `polys`.
 struct Derivatives {
     polys: Vec<Poly>,
-    /// `dc[v][i]`: `∂c_i/∂x_v`, `None` when zero.
+    /// `dc[v][i]`: `∂ĉ_i/∂x_v`, `None` when zero.
     dc: Vec<Vec<Option<usize>>>,
-    /// `da[v]`: the nonzero `(i, j, ∂a_ij/∂x_v)`.
+    /// `da[v]`: the nonzero `(i, j, ∂â_ij/∂x_v)`.
     da: Vec<Vec<(usize, usize, usize)>>,
+    /// `bc[v][b][t]`: `∂c_k/∂x_v` of row `t` of eliminated block `b`.
+    bc: Vec<Vec<Vec<Option<usize>>>>,
+    /// `ba[v]`: the nonzero `(b, t, r, ∂A_k,r/∂x_v)` of the eliminated blocks.
+    ba: Vec<Vec<(usize, usize, usize, usize)>>,
 }
 
 impl Derivatives {
-    fn new(r: &Reduced, vars: &[Var]) -> Self {
+    fn new(sol: &Solved, vars: &[Var]) -> Self {
+        let r = sol;
         let n = r.a.rows;
         let mut d = Derivatives {
             polys: Vec::new(),
             dc: Vec::new(),
             da: Vec::new(),
+            bc: Vec::new(),
+            ba: Vec::new(),
         };
         for v in vars {
+            let mut bc = Vec::new();
+            let mut ba = Vec::new();
+            for (bi, (_, rows, cs)) in sol.back.iter().enumerate() {
+                let mut bct = Vec::new();
+                for (t, (row, ct)) in rows.iter().zip(cs).enumerate() {
+                    let p = ct.diff(v.sym);
+                    bct.push((!p.is_zero()).then(|| {
+                        d.polys.push(p);
+                        d.polys.len() - 1
+                    }));
+                    for (k, a) in row.iter().enumerate() {
+                        let p = a.diff(v.sym);
+                        if !p.is_zero() {
+                            d.polys.push(p);
+                            ba.push((bi, t, k, d.polys.len() - 1));
+                        }
+                    }
+                }
+                bc.push(bct);
+            }
+            d.bc.push(bc);
+            d.ba.push(ba);
             let mut dci = Vec::with_capacity(n);
             for i in 0..n {
                 let p = r.c.at(i, 0).diff(v.sym);
@@ -103,12 +136,21 @@ impl Derivatives {
         d
     }
 
+    /// Whether variable `v` enters the back substitution of an eliminated block directly.
+    fn in_back(&self, v: usize) -> bool {
+        !self.ba[v].is_empty() || self.bc[v].iter().flatten().any(Option::is_some)
+    }
+
     /// For each `j`, how many variables have a right-hand side whose single structural nonzero
-    /// is entry `j` (given which entries of `w` are nonzero).
+    /// is entry `j` (given which entries of the solution `w` are nonzero) and do not enter the
+    /// back substitution.
     fn single_patterns(&self, w: &[Option<TokenStream>]) -> Vec<usize> {
         let n = w.len();
         let mut single = vec![0usize; n];
-        for (dc, da) in self.dc.iter().zip(&self.da) {
+        for (v, (dc, da)) in self.dc.iter().zip(&self.da).enumerate() {
+            if self.in_back(v) {
+                continue;
+            }
             let mut nz: Vec<bool> = dc.iter().map(Option::is_some).collect();
             for &(i, j, _) in da {
                 nz[i] |= w[j].is_some();
@@ -134,7 +176,11 @@ struct Jac<'a, 'n> {
     mech: &'a Mechanics,
     b: Body<'n>,
     sys: System,
-    ldl: Factorisation,
+    plan: Plan,
+    ldl: Factors<TokenStream>,
+    /// The solution of the solved system (kept indices).
+    x: Vec<Option<TokenStream>>,
+    /// All of `w`.
     w: Vec<Option<TokenStream>>,
     ids: Vec<(Vec<Ident>, Vec<Ident>)>,
     woff: Vec<usize>,
@@ -153,7 +199,7 @@ impl Jac<'_, '_> {
     /// `rhs_i = ∂c_i/∂x − Σ_j ∂a_ij/∂x w_j` for variable `vi`, and which entries are exactly 1
     /// (an input entering `c` linearly with unit coefficient).
     fn rhs(&mut self, vi: usize, v: &Var) -> (Vec<Option<TokenStream>>, Vec<bool>) {
-        let n = self.w.len();
+        let n = self.x.len();
         let mut dc_names: Vec<Option<TokenStream>> = Vec::with_capacity(n);
         for (i, slot) in self.d.dc[vi].iter().enumerate() {
             dc_names.push(slot.map(|k| {
@@ -173,11 +219,11 @@ impl Jac<'_, '_> {
             let nm = format_ident!("_da{}_{}_{}", i, j, v.short());
             self.b.bind_named(&nm, e);
             let nm = quote!(#nm);
-            if let Some(wj) = &self.w[j] {
+            if let Some(wj) = &self.x[j] {
                 subs[i].push(self.b.mul(&nm, wj));
             }
             if i != j {
-                if let Some(wi) = &self.w[i] {
+                if let Some(wi) = &self.x[i] {
                     subs[j].push(self.b.mul(&nm, wi));
                 }
             }
@@ -212,16 +258,62 @@ impl Jac<'_, '_> {
         out
     }
 
+    /// The back substitution of `∂x` (kept indices) for variable `vi` (`None`: a variable that
+    /// does not enter it): `∂w_k = (∂c_k − (∂A_kr) x − A_kr ∂x) / μ_k`, with all of `∂w`.
+    fn back(
+        &mut self,
+        vi: Option<(usize, &Var)>,
+        dx: &[Option<TokenStream>],
+        x_name: &str,
+    ) -> Vec<Option<TokenStream>> {
+        let mut base: Vec<Vec<Option<TokenStream>>> = self
+            .sys
+            .back_c
+            .iter()
+            .map(|rows| vec![None; rows.len()])
+            .collect();
+        if let Some((vi, v)) = vi {
+            let mut subs: Vec<Vec<Vec<TokenStream>>> =
+                base.iter().map(|r| vec![Vec::new(); r.len()]).collect();
+            for &(bi, t, r, k) in &self.d.ba[vi] {
+                let e = self.b.expr(self.droots[k]);
+                let nm = format_ident!("_da{}_{}_{}", self.plan.blocks[bi].offset + t, self.plan.kept[r], v.short());
+                self.b.bind_named(&nm, e);
+                if let Some(xr) = &self.x[r] {
+                    subs[bi][t].push(self.b.mul(&quote!(#nm), xr));
+                }
+            }
+            for (bi, rows) in subs.into_iter().enumerate() {
+                for (t, s) in rows.into_iter().enumerate() {
+                    let dc = self.d.bc[vi][bi][t].map(|k| {
+                        let e = self.b.expr(self.droots[k]);
+                        if self.d.polys[k].terms().all(|(m, _)| m.total_degree() == 0) {
+                            return e;
+                        }
+                        let nm = format_ident!("_dc{}_{}", self.plan.blocks[bi].offset + t, v.short());
+                        self.b.bind_named(&nm, e);
+                        quote!(#nm)
+                    });
+                    base[bi][t] = sum_into(&mut self.b, dc, s);
+                }
+            }
+        }
+        let (a, inv_mu) = (self.sys.back_a.clone(), self.sys.inv_mu.clone());
+        self.plan
+            .back_substitute(&mut self.b, &base, &a, &inv_mu, dx, x_name)
+    }
+
     /// `B A⁻¹ e_j` in ambient rows, computed (and bound) once.
     fn unit_response(&mut self, j: usize) -> Vec<Option<TokenStream>> {
         if let Some(bz) = &self.unit[j] {
             return bz.clone();
         }
-        let n = self.w.len();
+        let n = self.x.len();
         let mut e = vec![None; n];
         e[j] = Some(self.b.konst(&Coeff::one()));
         let names = (format!("yz{j}_"), format!("z{j}_"));
-        let z = self.ldl.solve(&mut self.b, &e, (&names.0, &names.1));
+        let z = self.plan.solve(&mut self.b, &self.ldl, &e, (&names.0, &names.1));
+        let z = self.back(None, &z, &names.1);
         let mut bz = Vec::with_capacity(self.ctx.nq);
         for (li, t) in self.tangent(&z).into_iter().enumerate() {
             for (k, t) in t.into_iter().enumerate() {
@@ -240,14 +332,16 @@ impl Jac<'_, '_> {
     /// entry `r_j` and other variables share that pattern, as `r_j B A⁻¹ e_j`.
     fn response(
         &mut self,
+        vi: usize,
         v: &Var,
         rhs: &[Option<TokenStream>],
         one: &[bool],
     ) -> Vec<Option<TokenStream>> {
         let nonzero: Vec<usize> = (0..rhs.len()).filter(|&i| rhs[i].is_some()).collect();
+        let in_back = self.d.in_back(vi);
         match nonzero.as_slice() {
-            [] => vec![None; self.ctx.nq],
-            &[j] if self.single[j] >= 2 => {
+            [] if !in_back => vec![None; self.ctx.nq],
+            &[j] if self.single[j] >= 2 && !in_back => {
                 let bz = self.unit_response(j);
                 if one[j] {
                     return bz;
@@ -267,7 +361,12 @@ impl Jac<'_, '_> {
             _ => {
                 let y = format!("y{}", v.tag);
                 let x = format!("w{}", v.tag);
-                let dw = self.ldl.solve(&mut self.b, rhs, (&y, &x));
+                let dx = if nonzero.is_empty() {
+                    vec![None; rhs.len()]
+                } else {
+                    self.plan.solve(&mut self.b, &self.ldl, rhs, (&y, &x))
+                };
+                let dw = self.back(Some((vi, v)), &dx, &x);
                 self.tangent(&dw).into_iter().flatten().collect()
             }
         }
@@ -343,24 +442,28 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let nq = ctx.nq;
     let nu = names.inputs.len();
     let vars = variables(ctx, mech, nu);
-    let d = Derivatives::new(&mech.reduced, &vars);
+    let plan = Plan::choose(names, mech);
+    let d = Derivatives::new(&plan.system(&mech.reduced), &vars);
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
-    let (sys, droots) = bind_system(&mut b, mech, &refs);
-    let ldl = Factorisation::new(&mut b, &sys.a);
-    let w = ldl.solve(&mut b, &sys.c, ("y", "w"));
+    let (sys, droots) = bind_system(&mut b, mech, &plan, &refs);
+    let ldl = plan.factorise(&mut b, &sys.a);
+    let x = plan.solve(&mut b, &ldl, &sys.c, ("y", "w"));
+    let w = plan.back_substitute(&mut b, &sys.back_c, &sys.back_a, &sys.inv_mu, &x, "w");
     let ids = link_idents(&mut b, names, mech);
     let qdd = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let zero = b.konst(&Coeff::from_integer(0.into()));
     let two = b.konst(&Coeff::from_integer(2.into()));
-    let n = w.len();
+    let n = x.len();
     let mut jac = Jac {
         ctx,
         mech,
         b,
-        single: d.single_patterns(&w),
+        single: d.single_patterns(&x),
         sys,
+        plan,
         ldl,
+        x,
         w,
         ids,
         woff: reduced_offsets(mech),
@@ -374,7 +477,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     };
     for (vi, v) in vars.iter().enumerate() {
         let (rhs, one) = jac.rhs(vi, v);
-        let bdw = jac.response(v, &rhs, &one);
+        let bdw = jac.response(vi, v, &rhs, &one);
         jac.fill_column(v, &bdw);
     }
     let flat = |m: Entries| -> Vec<TokenStream> {

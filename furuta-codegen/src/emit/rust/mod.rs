@@ -12,7 +12,7 @@ mod jacobians;
 pub mod methods;
 pub mod prepared;
 mod reduced;
-mod solve;
+pub(crate) mod solve;
 
 pub use body::{Body, OpCount};
 pub use methods::methods;

@@ -2,6 +2,7 @@
 //! |q̇_i|² q_i` from its solution `w`.
 
 use super::body::Body;
+use super::solve::Plan;
 use crate::check::Manifold;
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
@@ -10,33 +11,52 @@ use crate::symbolic::poly::{Coeff, Poly};
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
-/// The reduced system `A w = c` of a function, bound as locals: the lower triangle of `A`
-/// (`None` at structural zeros), `c`, and each link's `|q̇_i|²`.
+/// The system a [`Plan`] solves, bound as locals: the lower triangle of its matrix (`None` at
+/// structural zeros), its right-hand side (kept indices), each link's `|q̇_i|²`, and for each
+/// eliminated block `1/μ`, `A_k,kept` and `c_k`.
 pub(super) struct System {
     pub(super) a: Vec<Vec<Option<TokenStream>>>,
     pub(super) c: Vec<Option<TokenStream>>,
     pub(super) speeds: Vec<Ident>,
+    pub(super) inv_mu: Vec<TokenStream>,
+    pub(super) back_a: Vec<Vec<Vec<Option<TokenStream>>>>,
+    pub(super) back_c: Vec<Vec<Option<TokenStream>>>,
 }
 
-/// Puts `A`, `c`, `|q̇_i|²` and the `extra` polynomials into the body's one graph (so that they
-/// share subexpressions), binds `A`, `c` and the speeds, and returns the roots of `extra`
-/// (emitted later by the caller, where it needs them).
-pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (System, Vec<Id>) {
-    let r = &mech.reduced;
-    let n = r.a.rows;
+/// Puts the solved system, the back substitution's entries, `|q̇_i|²` and the `extra`
+/// polynomials into the body's one graph (so that they share subexpressions), binds all but
+/// `extra`, and returns the roots of `extra` (emitted later by the caller, where it needs them).
+pub(super) fn bind_system(
+    b: &mut Body,
+    mech: &Mechanics,
+    plan: &Plan,
+    extra: &[&Poly],
+) -> (System, Vec<Id>) {
+    let sol = plan.system(&mech.reduced);
+    let n = sol.a.rows;
+    let label = &plan.kept;
     let mut polys: Vec<&Poly> = Vec::new();
     let mut index = Vec::new();
     for i in 0..n {
         for j in 0..=i {
-            if !r.a.at(i, j).is_zero() {
+            if !sol.a.at(i, j).is_zero() {
                 index.push((i, j));
-                polys.push(r.a.at(i, j));
+                polys.push(sol.a.at(i, j));
             }
         }
     }
     let nz_a = polys.len();
     for i in 0..n {
-        polys.push(r.c.at(i, 0));
+        polys.push(sol.c.at(i, 0));
+    }
+    // The back substitution: μ, then A_k,kept and c_k row by row.
+    let nz_c = polys.len();
+    for (mu, a, c) in &sol.back {
+        polys.push(mu);
+        for (row, ct) in a.iter().zip(c) {
+            polys.extend(row.iter().copied());
+            polys.push(ct);
+        }
     }
     // |q̇_i|², in the same graph as A and c so that a copy inside c is computed once.
     let speeds: Vec<Poly> = mech
@@ -48,7 +68,7 @@ pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (S
                 .fold(Poly::zero(), |acc, &s| acc.add(&Poly::sym(s).pow(2)))
         })
         .collect();
-    let nz_c = polys.len();
+    let nz_b = polys.len();
     polys.extend(speeds.iter());
     let nz_v = polys.len();
     polys.extend(extra.iter().copied());
@@ -56,30 +76,74 @@ pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (S
     let mut a: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
     for (k, &(i, j)) in index.iter().enumerate() {
         let e = b.expr(roots[k]);
-        let nm = format_ident!("_a{}_{}", i, j);
+        let nm = format_ident!("_a{}_{}", label[i], label[j]);
         b.bind_named(&nm, e);
         a[i][j] = Some(quote!(#nm));
     }
     let mut c: Vec<Option<TokenStream>> = Vec::new();
     for i in 0..n {
-        if r.c.at(i, 0).is_zero() {
+        if sol.c.at(i, 0).is_zero() {
             c.push(None);
             continue;
         }
         let e = b.expr(roots[nz_a + i]);
-        let nm = format_ident!("_c{}", i);
+        let nm = format_ident!("_c{}", label[i]);
         b.bind_named(&nm, e);
         c.push(Some(quote!(#nm)));
     }
+    let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
+    let mut k = nz_c;
+    for (bi, (_, rows, cs)) in sol.back.iter().enumerate() {
+        let e = b.reciprocal(roots[k]);
+        let nm = format_ident!("_inv_mu{}", bi);
+        b.bind_named(&nm, e);
+        inv_mu.push(quote!(#nm));
+        k += 1;
+        let offset = plan.blocks[bi].offset;
+        let (mut ba, mut bc) = (Vec::new(), Vec::new());
+        for (t, (row, ct)) in rows.iter().zip(cs).enumerate() {
+            let mut entries = Vec::new();
+            for (r, p) in row.iter().enumerate() {
+                entries.push((!p.is_zero()).then(|| {
+                    let e = b.expr(roots[k]);
+                    let nm = format_ident!("_a{}_{}", offset + t, label[r]);
+                    b.bind_named(&nm, e);
+                    quote!(#nm)
+                }));
+                k += 1;
+            }
+            ba.push(entries);
+            bc.push((!ct.is_zero()).then(|| {
+                let e = b.expr(roots[k]);
+                let nm = format_ident!("_c{}", offset + t);
+                b.bind_named(&nm, e);
+                quote!(#nm)
+            }));
+            k += 1;
+        }
+        back_a.push(ba);
+        back_c.push(bc);
+    }
+    debug_assert_eq!(k, nz_b);
     let speeds: Vec<Ident> = (0..mech.links.len())
         .map(|li| {
-            let e = b.expr(roots[nz_c + li]);
+            let e = b.expr(roots[nz_b + li]);
             let nm = format_ident!("_v{}", li);
             b.bind_named(&nm, e);
             nm
         })
         .collect();
-    (System { a, c, speeds }, roots[nz_v..].to_vec())
+    (
+        System {
+            a,
+            c,
+            speeds,
+            inv_mu,
+            back_a,
+            back_c,
+        },
+        roots[nz_v..].to_vec(),
+    )
 }
 
 /// `B_i w` for one link: `w S q` on S¹ (one unknown), `w × q` on S² (three); `None` for
