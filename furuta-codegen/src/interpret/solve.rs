@@ -3,7 +3,7 @@
 //! routines, run in `f64` ([`F64`]), so the interpreter performs the generated code's
 //! operations in its order.
 
-use crate::emit::rust::solve::{Plan, Solved, F64};
+use crate::emit::rust::solve::{combine, Plan, Solved, F64};
 use crate::symbolic::poly::{Poly, Sym};
 
 /// The positions of the solved system's polynomials on the system tape and of their
@@ -11,10 +11,13 @@ use crate::symbolic::poly::{Poly, Sym};
 #[derive(Clone, Debug)]
 pub struct Layout {
     plan: Plan,
-    /// `(i, j)` of the nonzeros of the solved matrix's lower triangle, in tape order.
-    a_index: Vec<(usize, usize)>,
-    /// Which entries of the solved right-hand side are nonzero.
-    c_nonzero: Vec<bool>,
+    /// `(i, j)` of the nonzeros of the solved matrix's lower triangle, with the tape positions
+    /// of their nonzero parts (see `combine`).
+    a_index: Vec<(usize, usize, Vec<Option<usize>>)>,
+    /// The tape positions of the parts of the solved right-hand side's nonzero entries.
+    c_index: Vec<Option<Vec<Option<usize>>>>,
+    /// Where the back substitution's values start on the tape.
+    back_start: usize,
     /// Per eliminated block and row: which entries of `A_k,kept` are nonzero, and `c_k`.
     back: Vec<Vec<(Vec<bool>, bool)>>,
     /// `(k, i, j)`: the nonzeros of `∂Â/∂q_k`, in the derivative tape's order.
@@ -63,17 +66,29 @@ impl Layout {
         derivs: &mut Vec<Poly>,
     ) -> Layout {
         let n = sol.a.rows;
+        let parts = |system: &mut Vec<&'m Poly>, ps: Vec<&'m Poly>| -> Vec<Option<usize>> {
+            ps.into_iter()
+                .map(|p| {
+                    (!p.is_zero()).then(|| {
+                        system.push(p);
+                        system.len() - 1
+                    })
+                })
+                .collect()
+        };
         let mut a_index = Vec::new();
         for i in 0..n {
             for j in 0..=i {
                 if !sol.a.at(i, j).is_zero() {
-                    a_index.push((i, j));
-                    system.push(sol.a.at(i, j));
+                    let ps = parts(system, sol.a_parts(i, j));
+                    a_index.push((i, j, ps));
                 }
             }
         }
-        let c_nonzero = (0..n).map(|i| !sol.c.at(i, 0).is_zero()).collect();
-        system.extend((0..n).map(|i| sol.c.at(i, 0)));
+        let c_index = (0..n)
+            .map(|i| (!sol.c.at(i, 0).is_zero()).then(|| parts(system, sol.c_parts(i))))
+            .collect();
+        let back_start = system.len();
         let mut back = Vec::new();
         for (mu, rows, cs) in &sol.back {
             system.push(mu);
@@ -87,7 +102,7 @@ impl Layout {
         }
         let mut da_index = Vec::new();
         for (k, &s) in qs.iter().enumerate() {
-            for &(i, j) in &a_index {
+            for &(i, j, _) in &a_index {
                 let d = sol.a.at(i, j).diff(s);
                 if !d.is_zero() {
                     da_index.push((k, i, j));
@@ -118,7 +133,8 @@ impl Layout {
         Layout {
             plan,
             a_index,
-            c_nonzero,
+            c_index,
+            back_start,
             back,
             da_index,
             dba_index,
@@ -127,7 +143,7 @@ impl Layout {
 
     /// Size of the solved system.
     pub fn len(&self) -> usize {
-        self.c_nonzero.len()
+        self.c_index.len()
     }
 
     /// Number of `c_k` rows of the eliminated blocks.
@@ -138,15 +154,20 @@ impl Layout {
     /// The solved system from the system tape's values.
     pub fn values(&self, v: &[f64]) -> Values {
         let n = self.len();
+        let entry = |parts: &[Option<usize>]| {
+            let vals: Vec<Option<f64>> = parts.iter().map(|p| p.map(|k| v[k])).collect();
+            combine(&mut F64, &vals)
+        };
         let mut a: Vec<Vec<Option<f64>>> = (0..n).map(|i| vec![None; i + 1]).collect();
-        for (k, &(i, j)) in self.a_index.iter().enumerate() {
-            a[i][j] = Some(v[k]);
+        for (i, j, parts) in &self.a_index {
+            a[*i][*j] = entry(parts);
         }
-        let mut k = self.a_index.len();
-        let c = (0..n)
-            .map(|i| self.c_nonzero[i].then_some(v[k + i]))
+        let c = self
+            .c_index
+            .iter()
+            .map(|p| p.as_ref().and_then(|p| entry(p)))
             .collect();
-        k += n;
+        let mut k = self.back_start;
         let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
         for rows in &self.back {
             inv_mu.push(1.0 / v[k]);
@@ -216,9 +237,7 @@ impl Layout {
                 }
             }
         }
-        let base = self.da_index.len()
-            + self.dba_index.len()
-            + v * (n + self.back_rows());
+        let base = self.da_index.len() + self.dba_index.len() + v * (n + self.back_rows());
         let rhs: Vec<Option<f64>> = (0..n).map(|i| Some(d[base + i] - daw[i])).collect();
         let dx = self.plan.solve(&mut F64, &sol.factors, &rhs, ("y", "w"));
         let mut k = base + n;
@@ -239,8 +258,8 @@ impl Layout {
 
 #[cfg(test)]
 mod tests {
-    use crate::check::{self, Checked};
     use super::{Layout, Plan};
+    use crate::check::{self, Checked};
     use crate::interpret::{Interpreted, Tape};
     use crate::mechanics::{self, Mechanics};
     use crate::parse;
@@ -257,7 +276,9 @@ mod tests {
     /// A state on `TQ` from a small deterministic generator.
     fn state(mech: &Mechanics, seed: &mut u64) -> (Vec<f64>, Vec<f64>) {
         let mut next = || {
-            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         let (mut q, mut qd) = (Vec::new(), Vec::new());

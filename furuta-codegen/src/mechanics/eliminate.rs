@@ -10,13 +10,17 @@
 //! ```
 //!
 //! `A_rk A_ks` and `A_rk c_k` are formed through the tangent projector rather than as products
-//! of the reduced entries: `A_rk = B_iᵀ m_ik B_k` and `B_k B_kᵀ = |q_k|² I − q_k q_kᵀ`, so on the
-//! sphere `A_rk A_ks = B_iᵀ m_ik (I − q_k q_kᵀ) m_kj B_j` and `A_rk c_k = B_iᵀ m_ik (I − q_k
-//! q_kᵀ) h_k` (`h_k` the ambient right-hand side of link `k`). This is where short forms such
-//! as `1 − σ²` of the 3-DOF pendulum come from (`|a_12|²` would need the sphere identities of
-//! two links at once). The kept system is then simplified on the manifold and divided by the
-//! common parameter-monomial content of its entries; it stays symmetric. Whether the elimination
-//! is used is decided by the emitter, by operation count (`emit::rust::solve::Plan::choose`).
+//! of the reduced entries: with `u_r = (B_iᵀ m_ik)_r` (`A_rk = u_r B_k`) and `B_k B_kᵀ =
+//! |q_k|² I − q_k q_kᵀ`, on the sphere `A_rk A_ks = u_r u_sᵀ − s_r s_s` and `A_rk c_k = u_r h_k −
+//! s_r t_k`, with `s_r = u_r q_k`, `t_k = q_kᵀ h_k` (`h_k` the ambient right-hand side of link
+//! `k`). The parts `M A_rs − (M/μ_k) u_r u_sᵀ` simplify on the manifold (for the 3-DOF pendulum
+//! `|u|² = m2² L1² L2²`: this is where `1 − σ²` comes from), and the products `s_r s_s`, `s_r t_k`
+//! are kept as products of their content-free factors ([`Entry`]), so that `σ = q2ᵀ C S q1` is
+//! computed once. Every part is divided by the common parameter monomial (`m2 L2²`); the system
+//! stays symmetric. The entries multiplied out ([`Elimination::a`], `c`) are the same functions
+//! of the ambient variables as the emitted ones, so the Jacobians differentiate them. Whether the
+//! elimination is used is decided by the emitter, by operation count
+//! (`emit::rust::solve::Plan::choose`).
 
 use super::lower::column;
 use super::{Links, Reduced};
@@ -39,6 +43,29 @@ pub struct Eliminated {
     pub mu: Poly,
 }
 
+/// An entry of the kept system as it is emitted: `base + Σ κ f g`, with `κ` parameter-only
+/// and `f`, `g` the content-free `ŝ = (B_iᵀ m_ik q_k)_r / content` and `t̂ = q_kᵀ h_k / content`
+/// (so that `σ` of the 3-DOF model is computed once, not expanded into every entry).
+#[derive(Clone, Debug, Default)]
+pub struct Entry {
+    /// The polynomial part.
+    pub base: Poly,
+    /// The products `(κ, f, g)`.
+    pub products: Vec<(Poly, Poly, Poly)>,
+}
+
+impl Entry {
+    /// `base + Σ κ f g` multiplied out exactly: the same function of the ambient variables as
+    /// the emitted entry, so that its derivatives are those of the emitted code.
+    fn expanded(&self) -> Poly {
+        self.products
+            .iter()
+            .fold(self.base.clone(), |acc, (k, f, g)| {
+                acc.add(&k.mul(f).mul(g))
+            })
+    }
+}
+
 /// The reduced system with some `μ I` blocks eliminated: `a w_kept = c`, then
 /// `w_k = (c_k − A_k,kept w_kept) / μ_k` with the entries of the full [`Reduced`] system.
 #[derive(Clone, Debug)]
@@ -47,10 +74,14 @@ pub struct Elimination {
     pub kept: Vec<usize>,
     /// The eliminated blocks, in order.
     pub blocks: Vec<Eliminated>,
-    /// The kept system's matrix (symmetric, `kept.len()` square).
+    /// The kept system's matrix (symmetric, `kept.len()` square), multiplied out.
     pub a: PMat,
-    /// Its right-hand side.
+    /// Its right-hand side, multiplied out.
     pub c: PMat,
+    /// The entries of `a` as emitted (row-major, all of them).
+    pub a_parts: Vec<Vec<Entry>>,
+    /// The entries of `c` as emitted.
+    pub c_parts: Vec<Entry>,
 }
 
 /// Whether a polynomial is a nonzero function of the parameters only.
@@ -169,65 +200,106 @@ pub(super) fn eliminate(
         })
         .collect();
     let big_m = others[0].mul(&chosen[0].1);
-    // The projectors I − q_k q_kᵀ.
-    let projectors: Vec<PMat> = chosen
-        .iter()
-        .map(|&(k, _)| {
-            let q = column(&links.syms[k].q);
-            PMat::identity(3).sub(&q.mul(&q.transpose()))
-        })
-        .collect();
     let nk = kept.len();
-    let mut a = PMat::zeros(nk, nk);
-    let mut c = PMat::zeros(nk, 1);
-    let kept_offs: Vec<usize> = kept_links
-        .iter()
-        .scan(0, |acc, &l| {
-            let o = *acc;
-            *acc += reduced.sizes[l];
-            Some(o)
-        })
-        .collect();
-    for (x, &i) in kept_links.iter().enumerate() {
-        for (y, &j) in kept_links.iter().enumerate().skip(x) {
-            let mut blk = block_of(i, j).scale(&big_m);
-            for (t, &(k, _)) in chosen.iter().enumerate() {
-                let term = basis[i]
-                    .transpose()
-                    .mul(&blocks[i][k])
-                    .mul(&projectors[t])
-                    .mul(&blocks[k][j])
-                    .mul(&basis[j]);
-                blk = blk.sub(&term.scale(&others[t]));
+    // Per chosen block k and kept unknown r (of link i, row ρ): u = (B_iᵀ m_ik)_ρ (a row of
+    // three polynomials), s = u q_k split as content × ŝ; and t_k = q_kᵀ h_k split likewise.
+    let mut us: Vec<Vec<PMat>> = Vec::new();
+    let mut ss: Vec<Vec<(Monomial, Poly)>> = Vec::new();
+    let mut ts: Vec<(Monomial, Poly)> = Vec::new();
+    for &(k, _) in &chosen {
+        let q = column(&links.syms[k].q);
+        let (mut ur, mut sr) = (Vec::new(), Vec::new());
+        for &i in &kept_links {
+            let bm = basis[i].transpose().mul(&blocks[i][k]);
+            for row in 0..reduced.sizes[i] {
+                let mut u = PMat::zeros(1, 3);
+                for t in 0..3 {
+                    *u.at_mut(0, t) = bm.at(row, t).clone();
+                }
+                let sv = links.sphere(&u.mul(&q).data[0]);
+                let ct = common_content(std::iter::once(&sv));
+                sr.push((ct.clone(), divide(&sv, &ct)));
+                ur.push(u);
             }
-            for r in 0..reduced.sizes[i] {
-                for s in 0..reduced.sizes[j] {
-                    let p = links.sphere(blk.at(r, s));
-                    *a.at_mut(kept_offs[y] + s, kept_offs[x] + r) = p.clone();
-                    *a.at_mut(kept_offs[x] + r, kept_offs[y] + s) = p;
+        }
+        let tv = links.tangent(&q.transpose().mul(&rhs[k]).data[0]);
+        let ct = common_content(std::iter::once(&tv));
+        ts.push((ct.clone(), divide(&tv, &ct)));
+        us.push(ur);
+        ss.push(sr);
+    }
+    let mono = |m: &Monomial| {
+        let mut p = Poly::zero();
+        p.add_term(m.clone(), crate::symbolic::poly::int(1));
+        p
+    };
+    // A_rk A_ks = u_r u_sᵀ − s_r s_s and A_rk c_k = u_r h_k − s_r t_k on the sphere.
+    let mut a_parts: Vec<Vec<Entry>> = vec![vec![Entry::default(); nk]; nk];
+    let mut c_parts: Vec<Entry> = vec![Entry::default(); nk];
+    for x in 0..nk {
+        for y in 0..=x {
+            let mut base = reduced.a.at(kept[x], kept[y]).mul(&big_m);
+            let mut products = Vec::new();
+            for t in 0..chosen.len() {
+                let uu = us[t][x].mul(&us[t][y].transpose()).data.remove(0);
+                base = base.sub(&uu.mul(&others[t]));
+                let ((cx, fx), (cy, fy)) = (&ss[t][x], &ss[t][y]);
+                if !fx.is_zero() && !fy.is_zero() {
+                    let kappa = others[t].mul(&mono(cx)).mul(&mono(cy));
+                    products.push((kappa, fx.clone(), fy.clone()));
                 }
             }
+            let e = Entry {
+                base: links.sphere(&base),
+                products,
+            };
+            a_parts[y][x] = e.clone();
+            a_parts[x][y] = e;
         }
-        let mut ci = PMat::zeros(reduced.sizes[i], 1);
-        for r in 0..reduced.sizes[i] {
-            *ci.at_mut(r, 0) = reduced.c.at(offs[i] + r, 0).clone();
-        }
-        let mut ci = ci.scale(&big_m);
+        let mut base = reduced.c.at(kept[x], 0).mul(&big_m);
+        let mut products = Vec::new();
         for (t, &(k, _)) in chosen.iter().enumerate() {
-            let term = basis[i]
-                .transpose()
-                .mul(&blocks[i][k])
-                .mul(&projectors[t])
-                .mul(&rhs[k]);
-            ci = ci.sub(&term.scale(&others[t]));
+            let uh = us[t][x].mul(&rhs[k]).data.remove(0);
+            base = base.sub(&uh.mul(&others[t]));
+            let ((cx, fx), (ct, ft)) = (&ss[t][x], &ts[t]);
+            if !fx.is_zero() && !ft.is_zero() {
+                let kappa = others[t].mul(&mono(cx)).mul(&mono(ct));
+                products.push((kappa, fx.clone(), ft.clone()));
+            }
         }
-        for r in 0..reduced.sizes[i] {
-            *c.at_mut(kept_offs[x] + r, 0) = links.tangent(ci.at(r, 0));
-        }
+        c_parts[x] = Entry {
+            base: links.tangent(&base),
+            products,
+        };
     }
-    let content = common_content(a.data.iter().chain(&c.data));
-    let a = a.map(|p| divide(p, &content));
-    let c = c.map(|p| divide(p, &content));
+    // The common parameter monomial of every base and every κ.
+    let all = a_parts
+        .iter()
+        .flatten()
+        .chain(&c_parts)
+        .flat_map(|e| std::iter::once(&e.base).chain(e.products.iter().map(|p| &p.0)));
+    let content = common_content(all);
+    let scaled = |e: &Entry| Entry {
+        base: divide(&e.base, &content),
+        products: e
+            .products
+            .iter()
+            .map(|(k, f, g)| (divide(k, &content), f.clone(), g.clone()))
+            .collect(),
+    };
+    let a_parts: Vec<Vec<Entry>> = a_parts
+        .iter()
+        .map(|row| row.iter().map(scaled).collect())
+        .collect();
+    let c_parts: Vec<Entry> = c_parts.iter().map(scaled).collect();
+    let mut a = PMat::zeros(nk, nk);
+    let mut c = PMat::zeros(nk, 1);
+    for x in 0..nk {
+        for y in 0..nk {
+            *a.at_mut(x, y) = a_parts[x][y].expanded();
+        }
+        *c.at_mut(x, 0) = c_parts[x].expanded();
+    }
     Some(Elimination {
         kept,
         blocks: chosen
@@ -240,5 +312,7 @@ pub(super) fn eliminate(
             .collect(),
         a,
         c,
+        a_parts,
+        c_parts,
     })
 }

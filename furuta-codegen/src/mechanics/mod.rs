@@ -27,7 +27,7 @@ mod lower;
 mod reduce;
 mod validate;
 
-pub use eliminate::{Eliminated, Elimination};
+pub use eliminate::{Eliminated, Elimination, Entry};
 pub use lower::{fixed, hat, link_symbols, lower};
 
 use crate::check::{Checked, Manifold, RotationKind};

@@ -277,7 +277,12 @@ impl Jac<'_, '_> {
                 base.iter().map(|r| vec![Vec::new(); r.len()]).collect();
             for &(bi, t, r, k) in &self.d.ba[vi] {
                 let e = self.b.expr(self.droots[k]);
-                let nm = format_ident!("_da{}_{}_{}", self.plan.blocks[bi].offset + t, self.plan.kept[r], v.short());
+                let nm = format_ident!(
+                    "_da{}_{}_{}",
+                    self.plan.blocks[bi].offset + t,
+                    self.plan.kept[r],
+                    v.short()
+                );
                 self.b.bind_named(&nm, e);
                 if let Some(xr) = &self.x[r] {
                     subs[bi][t].push(self.b.mul(&quote!(#nm), xr));
@@ -290,7 +295,8 @@ impl Jac<'_, '_> {
                         if self.d.polys[k].terms().all(|(m, _)| m.total_degree() == 0) {
                             return e;
                         }
-                        let nm = format_ident!("_dc{}_{}", self.plan.blocks[bi].offset + t, v.short());
+                        let nm =
+                            format_ident!("_dc{}_{}", self.plan.blocks[bi].offset + t, v.short());
                         self.b.bind_named(&nm, e);
                         quote!(#nm)
                     });
@@ -312,7 +318,9 @@ impl Jac<'_, '_> {
         let mut e = vec![None; n];
         e[j] = Some(self.b.konst(&Coeff::one()));
         let names = (format!("yz{j}_"), format!("z{j}_"));
-        let z = self.plan.solve(&mut self.b, &self.ldl, &e, (&names.0, &names.1));
+        let z = self
+            .plan
+            .solve(&mut self.b, &self.ldl, &e, (&names.0, &names.1));
         let z = self.back(None, &z, &names.1);
         let mut bz = Vec::with_capacity(self.ctx.nq);
         for (li, t) in self.tangent(&z).into_iter().enumerate() {

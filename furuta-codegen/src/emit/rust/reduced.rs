@@ -2,7 +2,7 @@
 //! |q̇_i|² q_i` from its solution `w`.
 
 use super::body::Body;
-use super::solve::Plan;
+use super::solve::{combine, Plan};
 use crate::check::Manifold;
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
@@ -23,6 +23,19 @@ pub(super) struct System {
     pub(super) back_c: Vec<Vec<Option<TokenStream>>>,
 }
 
+/// Pushes an entry's nonzero parts onto `polys`; their indices (see `solve::combine`).
+fn push_parts<'p>(polys: &mut Vec<&'p Poly>, parts: Vec<&'p Poly>) -> Vec<Option<usize>> {
+    parts
+        .into_iter()
+        .map(|p| {
+            (!p.is_zero()).then(|| {
+                polys.push(p);
+                polys.len() - 1
+            })
+        })
+        .collect()
+}
+
 /// Puts the solved system, the back substitution's entries, `|q̇_i|²` and the `extra`
 /// polynomials into the body's one graph (so that they share subexpressions), binds all but
 /// `extra`, and returns the roots of `extra` (emitted later by the caller, where it needs them).
@@ -40,14 +53,16 @@ pub(super) fn bind_system(
     for i in 0..n {
         for j in 0..=i {
             if !sol.a.at(i, j).is_zero() {
-                index.push((i, j));
-                polys.push(sol.a.at(i, j));
+                let parts = push_parts(&mut polys, sol.a_parts(i, j));
+                index.push((i, j, parts));
             }
         }
     }
-    let nz_a = polys.len();
+    let mut c_index = Vec::new();
     for i in 0..n {
-        polys.push(sol.c.at(i, 0));
+        if !sol.c.at(i, 0).is_zero() {
+            c_index.push((i, push_parts(&mut polys, sol.c_parts(i))));
+        }
     }
     // The back substitution: μ, then A_k,kept and c_k row by row.
     let nz_c = polys.len();
@@ -73,23 +88,24 @@ pub(super) fn bind_system(
     let nz_v = polys.len();
     polys.extend(extra.iter().copied());
     let roots = b.roots(&polys);
+    let entry = |b: &mut Body, parts: &[Option<usize>]| -> TokenStream {
+        let vals: Vec<Option<TokenStream>> =
+            parts.iter().map(|p| p.map(|k| b.expr(roots[k]))).collect();
+        combine(b, &vals).unwrap_or_default()
+    };
     let mut a: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
-    for (k, &(i, j)) in index.iter().enumerate() {
-        let e = b.expr(roots[k]);
-        let nm = format_ident!("_a{}_{}", label[i], label[j]);
+    for (i, j, parts) in &index {
+        let e = entry(b, parts);
+        let nm = format_ident!("_a{}_{}", label[*i], label[*j]);
         b.bind_named(&nm, e);
-        a[i][j] = Some(quote!(#nm));
+        a[*i][*j] = Some(quote!(#nm));
     }
-    let mut c: Vec<Option<TokenStream>> = Vec::new();
-    for i in 0..n {
-        if sol.c.at(i, 0).is_zero() {
-            c.push(None);
-            continue;
-        }
-        let e = b.expr(roots[nz_a + i]);
-        let nm = format_ident!("_c{}", label[i]);
+    let mut c: Vec<Option<TokenStream>> = vec![None; n];
+    for (i, parts) in &c_index {
+        let e = entry(b, parts);
+        let nm = format_ident!("_c{}", label[*i]);
         b.bind_named(&nm, e);
-        c.push(Some(quote!(#nm)));
+        c[*i] = Some(quote!(#nm));
     }
     let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
     let mut k = nz_c;

@@ -7,7 +7,7 @@
 use super::body::{const_name, Body};
 use super::EmitCtx;
 use crate::emit::names::Names;
-use crate::mechanics::{Mechanics, Reduced};
+use crate::mechanics::{Entry, Mechanics, Reduced};
 use crate::symbolic::poly::{Coeff, PMat, Poly};
 use num_traits::One;
 use proc_macro2::TokenStream;
@@ -20,6 +20,8 @@ pub(crate) trait Arith {
     type V: Clone;
     /// `a b`.
     fn mul(&mut self, a: &Self::V, b: &Self::V) -> Self::V;
+    /// `a + b`.
+    fn add(&mut self, a: &Self::V, b: &Self::V) -> Self::V;
     /// `a − b`.
     fn sub(&mut self, a: &Self::V, b: &Self::V) -> Self::V;
     /// `−a`.
@@ -36,6 +38,8 @@ pub(crate) trait Arith {
     fn name_compound(&mut self, name: &str, a: Self::V) -> Self::V;
     /// `a` grouped as one factor (parentheses in emitted code).
     fn group(&self, a: Self::V) -> Self::V;
+    /// `a` as a factor of a product: grouped unless it is a single name or number.
+    fn factor(&self, a: Self::V) -> Self::V;
 }
 
 /// Emitted arithmetic: the body's counted builders.
@@ -44,6 +48,10 @@ impl Arith for Body<'_> {
 
     fn mul(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
         Body::mul(self, a, b)
+    }
+
+    fn add(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
+        Body::add(self, a, b)
     }
 
     fn sub(&mut self, a: &TokenStream, b: &TokenStream) -> TokenStream {
@@ -83,6 +91,14 @@ impl Arith for Body<'_> {
     fn group(&self, a: TokenStream) -> TokenStream {
         quote!((#a))
     }
+
+    fn factor(&self, a: TokenStream) -> TokenStream {
+        if a.clone().into_iter().count() == 1 {
+            a
+        } else {
+            quote!((#a))
+        }
+    }
 }
 
 /// Numeric arithmetic in `f64`, for the interpreter.
@@ -93,6 +109,10 @@ impl Arith for F64 {
 
     fn mul(&mut self, a: &f64, b: &f64) -> f64 {
         a * b
+    }
+
+    fn add(&mut self, a: &f64, b: &f64) -> f64 {
+        a + b
     }
 
     fn sub(&mut self, a: &f64, b: &f64) -> f64 {
@@ -124,6 +144,10 @@ impl Arith for F64 {
     }
 
     fn group(&self, a: f64) -> f64 {
+        a
+    }
+
+    fn factor(&self, a: f64) -> f64 {
         a
     }
 }
@@ -215,12 +239,63 @@ pub(crate) struct Plan {
 /// The polynomials of the system a [`Plan`] solves, in kept indices, and those of its back
 /// substitution.
 pub(crate) struct Solved<'m> {
-    /// The solved matrix (`kept` square).
+    /// The solved matrix (`kept` square), multiplied out.
     pub(crate) a: &'m PMat,
-    /// Its right-hand side.
+    /// Its right-hand side, multiplied out.
     pub(crate) c: &'m PMat,
+    /// The entries as emitted, when they are not the plain polynomials.
+    parts: Option<(&'m [Vec<Entry>], &'m [Entry])>,
     /// Per eliminated block: `μ`, `A_k,kept` (rows of the block, kept columns) and `c_k`.
     pub(crate) back: Vec<(&'m Poly, Vec<Vec<&'m Poly>>, Vec<&'m Poly>)>,
+}
+
+impl<'m> Solved<'m> {
+    /// The parts of an entry as emitted: `[base, κ₁, f₁, g₁, …]` (see [`combine`]).
+    fn parts_of(e: &'m Entry) -> Vec<&'m Poly> {
+        let mut v = vec![&e.base];
+        for (k, f, g) in &e.products {
+            v.extend([k, f, g]);
+        }
+        v
+    }
+
+    /// The parts of entry `(i, j)` of the solved matrix.
+    pub(crate) fn a_parts(&self, i: usize, j: usize) -> Vec<&'m Poly> {
+        match self.parts {
+            Some((a, _)) => Solved::parts_of(&a[i][j]),
+            None => vec![self.a.at(i, j)],
+        }
+    }
+
+    /// The parts of entry `i` of the right-hand side.
+    pub(crate) fn c_parts(&self, i: usize) -> Vec<&'m Poly> {
+        match self.parts {
+            Some((_, c)) => Solved::parts_of(&c[i]),
+            None => vec![self.c.at(i, 0)],
+        }
+    }
+}
+
+/// An entry from the values of its parts, `base + κ₁ f₁ g₁ + …` (`None` for a zero part).
+pub(crate) fn combine<A: Arith>(ar: &mut A, parts: &[Option<A::V>]) -> Option<A::V> {
+    let mut acc = parts[0].clone();
+    for t in parts[1..].chunks(3) {
+        let (Some(k), Some(f), Some(g)) = (&t[0], &t[1], &t[2]) else {
+            continue;
+        };
+        let (k, f, g) = (
+            ar.factor(k.clone()),
+            ar.factor(f.clone()),
+            ar.factor(g.clone()),
+        );
+        let kf = times(ar, &f, &k);
+        let p = ar.mul(&kf, &g);
+        acc = Some(match acc {
+            Some(a) => ar.add(&a, &p),
+            None => p,
+        });
+    }
+    acc
 }
 
 /// A factorisation of the solved matrix.
@@ -318,6 +393,7 @@ impl Plan {
             return Solved {
                 a: &r.a,
                 c: &r.c,
+                parts: None,
                 back: Vec::new(),
             };
         };
@@ -337,6 +413,7 @@ impl Plan {
         Solved {
             a: &e.a,
             c: &e.c,
+            parts: Some((&e.a_parts, &e.c_parts)),
             back,
         }
     }
@@ -505,9 +582,8 @@ impl Plan {
                         subs.push(ar.mul(akr, xr));
                     }
                 }
-                let grouped = !subs.is_empty() && base[bi][t].is_some();
                 w[blk.offset + t] = sum_into(ar, base[bi][t].clone(), subs).map(|num| {
-                    let num = if grouped { ar.group(num) } else { num };
+                    let num = ar.factor(num);
                     let e = ar.mul(&num, &inv_mu[bi]);
                     ar.name(&format!("_{x_name}{}", blk.offset + t), e)
                 });
@@ -593,7 +669,12 @@ mod tests {
             &[vec![true]],
         );
         let f = p.factorise(&mut F64, &[vec![Some(5.0)]]);
-        let x = p.solve(&mut F64, &f, &[Some(2.0 * c[0] - c[1] - 2.0 * c[2])], ("y", "w"));
+        let x = p.solve(
+            &mut F64,
+            &f,
+            &[Some(2.0 * c[0] - c[1] - 2.0 * c[2])],
+            ("y", "w"),
+        );
         let w = dense(p.back_substitute(
             &mut F64,
             &[vec![Some(c[1]), Some(c[2])]],
@@ -606,34 +687,6 @@ mod tests {
         for i in 0..3 {
             let r: f64 = (0..3).map(|j| a[i][j] * w[j]).sum();
             assert!((r - c[i]).abs() < 1e-14, "row {i}: {r} vs {}", c[i]);
-        }
-    }
-}
-#[cfg(test)]
-mod probe {
-    #[test]
-    fn probe_ops() {
-        use crate::emit::names::Names;
-        let src = r#"::furuta_core;
-        /// Modified 3-DOF.
-        pub model M3 {
-            parameters { m1: mass = 0.2, m2: mass = 0.1, L1: length = 0.3, L2: length = 0.25, g: real = 9.81 }
-            links { q1: S1, q2: S2 }
-            masses { a: m1 at L1 * C * q1, b: m2 at L1 * C * q1 + L2 * q2 }
-            gravity g;
-            torques { u on q1 }
-        }"#;
-        let model = crate::parse::parse_model(src.parse().unwrap()).unwrap();
-        let mut cx = Default::default();
-        let checked = crate::check::check(model, &mut cx).unwrap();
-        let mech = crate::mechanics::build(&checked, &mut cx).unwrap();
-        let names = Names::new(&checked);
-        let e = mech.reduced.elimination.as_ref().unwrap();
-        eprintln!("A' = {:?}\nc' = {:?}", e.a, e.c);
-        let ctx = super::EmitCtx { krate: quote::quote!(::furuta_core), offsets: vec![0, 2], nq: 5 };
-        for plan in [super::Plan::full(&mech.reduced), super::Plan::eliminated(&mech.reduced).unwrap()] {
-            let m = super::super::forward::forward_with(&ctx, super::Body::new(&names), &names, &mech, &plan);
-            eprintln!("{:?}\n{}", m.ops, m.tokens);
         }
     }
 }
