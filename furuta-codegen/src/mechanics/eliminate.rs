@@ -25,7 +25,7 @@
 use super::lower::column;
 use super::{Links, Reduced};
 use crate::check::Manifold;
-use crate::symbolic::poly::{Monomial, PMat, Poly, Sym};
+use crate::symbolic::poly::{fits_f64, Monomial, PMat, Poly, Sym};
 use std::collections::BTreeMap;
 
 /// Reduced systems larger than this keep the plain solve: the symbolic Schur complement grows
@@ -292,6 +292,14 @@ pub(super) fn eliminate(
         .map(|row| row.iter().map(scaled).collect())
         .collect();
     let c_parts: Vec<Entry> = c_parts.iter().map(scaled).collect();
+    // A coefficient that `f64` cannot hold keeps the plain solve (whose entries are checked).
+    let parts = a_parts.iter().flatten().chain(&c_parts).flat_map(|e| {
+        std::iter::once(&e.base).chain(e.products.iter().flat_map(|(k, f, g)| [k, f, g]))
+    });
+    let fits = |p: &Poly| p.terms().all(|(_, k)| fits_f64(k));
+    if !parts.chain(chosen.iter().map(|(_, mu)| mu)).all(fits) {
+        return None;
+    }
     let mut a = PMat::zeros(nk, nk);
     let mut c = PMat::zeros(nk, 1);
     for x in 0..nk {
