@@ -352,11 +352,16 @@ impl Plan {
     }
 
     /// The plan of a model: its `μ I` blocks are eliminated when the model has a candidate
-    /// elimination and it makes the forward dynamics shorter (fewer counted operations than
-    /// the plain solve). The one place where this is decided.
+    /// elimination that leaves one unknown to solve for and it makes the forward dynamics
+    /// shorter (fewer counted operations than the plain solve). The one place where this is
+    /// decided.
     pub(crate) fn choose(names: &Names, mech: &Mechanics) -> Plan {
         let full = Plan::full(&mech.reduced);
-        let Some(elim) = Plan::eliminated(&mech.reduced) else {
+        // A kept system of more than one unknown is not tried: its entries' products expand
+        // into polynomials that the Jacobians' graph shares differently from the forward
+        // dynamics' (an inlined square `a * b * b` against a shared `a * _t`), so the two
+        // methods' `q̈` would differ in the last bit.
+        let Some(elim) = Plan::eliminated(&mech.reduced).filter(|p| p.kept.len() <= 1) else {
             return full;
         };
         let mut offsets = Vec::new();
