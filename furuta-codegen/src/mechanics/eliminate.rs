@@ -302,9 +302,9 @@ pub(super) fn eliminate(
     }
     let mut a = PMat::zeros(nk, nk);
     let mut c = PMat::zeros(nk, 1);
-    for x in 0..nk {
-        for y in 0..nk {
-            *a.at_mut(x, y) = a_parts[x][y].expanded();
+    for (x, row) in a_parts.iter().enumerate() {
+        for (y, e) in row.iter().enumerate() {
+            *a.at_mut(x, y) = e.expanded();
         }
         *c.at_mut(x, 0) = c_parts[x].expanded();
     }

@@ -236,6 +236,9 @@ pub(crate) struct Plan {
     cramer: bool,
 }
 
+/// One eliminated block's `μ`, `A_k,kept` (rows of the block, kept columns) and `c_k`.
+pub(crate) type BackParts<'m> = (&'m Poly, Vec<Vec<&'m Poly>>, Vec<&'m Poly>);
+
 /// The polynomials of the system a [`Plan`] solves, in kept indices, and those of its back
 /// substitution.
 pub(crate) struct Solved<'m> {
@@ -246,7 +249,7 @@ pub(crate) struct Solved<'m> {
     /// The entries as emitted, when they are not the plain polynomials.
     parts: Option<(&'m [Vec<Entry>], &'m [Entry])>,
     /// Per eliminated block: `μ`, `A_k,kept` (rows of the block, kept columns) and `c_k`.
-    pub(crate) back: Vec<(&'m Poly, Vec<Vec<&'m Poly>>, Vec<&'m Poly>)>,
+    pub(crate) back: Vec<BackParts<'m>>,
 }
 
 impl<'m> Solved<'m> {
