@@ -2,26 +2,37 @@
 
 use super::body::Body;
 use super::reduced::{accelerations, bind_system, link_idents};
-use super::solve::{divide_diagonal, Factorisation};
+use super::solve::Plan;
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::emit::names::Names;
 use crate::mechanics::Mechanics;
 use quote::quote;
 
-/// `forward_dynamics`: the reduced system, its LDLᵀ solve, and the accelerations.
+/// `forward_dynamics`: the reduced system (its `μ I` blocks eliminated where that is shorter),
+/// its solve, and the accelerations.
 pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
     forward_in(ctx, Body::new(names), names, mech)
 }
 
-/// `forward_dynamics` emitted into a given (plain or prepared) body.
-pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mechanics) -> Method {
+/// `forward_dynamics` emitted into a given (plain or prepared) body, in the model's plan.
+pub(super) fn forward_in(ctx: &EmitCtx, b: Body, names: &Names, mech: &Mechanics) -> Method {
+    forward_with(ctx, b, names, mech, &Plan::choose(names, mech))
+}
+
+/// `forward_dynamics` emitted into a given body with a given plan: the solved system, its
+/// factorisation and solve, the back substitution of the eliminated blocks, the accelerations.
+pub(super) fn forward_with(
+    ctx: &EmitCtx,
+    mut b: Body,
+    names: &Names,
+    mech: &Mechanics,
+    plan: &Plan,
+) -> Method {
     let vq = vec_ty(ctx, ctx.nq);
     let vu = vec_ty(ctx, names.inputs.len());
-    let (sys, _) = bind_system(&mut b, mech, &[]);
-    let w = match divide_diagonal(&mut b, &sys.a, &sys.c, "w") {
-        Some(w) => w,
-        None => Factorisation::new(&mut b, &sys.a).solve(&mut b, &sys.c, ("y", "w")),
-    };
+    let (sys, _) = bind_system(&mut b, mech, plan, &[]);
+    let x = plan.solve_first(&mut b, &sys.a, None, &sys.c, ("y", "w"));
+    let w = plan.back_substitute(&mut b, &sys.back_c, &sys.back_a, &sys.inv_mu, &x, "w");
     let ids = link_idents(&mut b, names, mech);
     let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let (body, ops) = b.finish(ctx);
@@ -33,9 +44,8 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
             ///
             /// Each link's acceleration is `q̈_i = B_i w_i − |q̇_i|² q_i` (`B_i w = w S q_i` on S¹,
             /// `w × q_i` on S²); the tangential unknowns `w` solve the symmetric positive
-            /// definite system `A(q) w = c(q, q̇, u)`: a diagonal system by one division per
-            /// unknown, a 2 × 2 system by Cramer's rule (one division), a larger one by an
-            /// unrolled LDLᵀ factorisation.
+            /// definite system `A(q) w = c(q, q̇, u)`: a 2 × 2 system by Cramer's rule (one
+            /// division), a larger one by an unrolled LDLᵀ factorisation.
             #[inline]
             #[must_use]
             pub fn forward_dynamics(&self, q: &#vq, qd: &#vq, input: &#vu) -> #vq {

@@ -2,6 +2,7 @@
 //! |q̇_i|² q_i` from its solution `w`.
 
 use super::body::Body;
+use super::solve::{combine, Plan};
 use super::EmitCtx;
 use crate::check::{Checked, Manifold};
 use crate::emit::names::Names;
@@ -11,69 +12,148 @@ use crate::symbolic::poly::{Coeff, Poly};
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
-/// The reduced system `A w = c` of a function, bound as locals: the lower triangle of `A`
-/// (`None` at structural zeros), `c`, and each link's `|q̇_i|²`.
+/// The system a [`Plan`] solves, bound as locals: the lower triangle of its matrix (`None` at
+/// structural zeros), its right-hand side (kept indices), each link's `|q̇_i|²`, and for each
+/// eliminated block `1/μ`, `A_k,kept` and `c_k`.
 pub(super) struct System {
     pub(super) a: Vec<Vec<Option<TokenStream>>>,
     pub(super) c: Vec<Option<TokenStream>>,
     pub(super) speeds: Vec<Ident>,
+    pub(super) inv_mu: Vec<TokenStream>,
+    pub(super) back_a: Vec<Vec<Vec<Option<TokenStream>>>>,
+    pub(super) back_c: Vec<Vec<Option<TokenStream>>>,
 }
 
-/// Puts `A`, `c`, `|q̇_i|²` and the `extra` polynomials into the body's one graph (so that they
-/// share subexpressions), binds `A`, `c` and the speeds, and returns the roots of `extra`
-/// (emitted later by the caller, where it needs them).
-pub(super) fn bind_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> (System, Vec<Id>) {
-    let r = &mech.reduced;
-    let n = r.a.rows;
+/// Pushes an entry's nonzero parts onto `polys`; their indices (see `solve::combine`).
+fn push_parts<'p>(polys: &mut Vec<&'p Poly>, parts: Vec<&'p Poly>) -> Vec<Option<usize>> {
+    parts
+        .into_iter()
+        .map(|p| {
+            (!p.is_zero()).then(|| {
+                polys.push(p);
+                polys.len() - 1
+            })
+        })
+        .collect()
+}
+
+/// Puts the solved system, the back substitution's entries, `|q̇_i|²` and the `extra`
+/// polynomials into the body's one graph (so that they share subexpressions), binds all but
+/// `extra`, and returns the roots of `extra` (emitted later by the caller, where it needs them).
+pub(super) fn bind_system(
+    b: &mut Body,
+    mech: &Mechanics,
+    plan: &Plan,
+    extra: &[&Poly],
+) -> (System, Vec<Id>) {
+    let sol = plan.system(&mech.reduced);
+    let n = sol.a.rows;
+    let label = &plan.kept;
     let mut polys: Vec<&Poly> = Vec::new();
     let mut index = Vec::new();
     for i in 0..n {
         for j in 0..=i {
-            if !r.a.at(i, j).is_zero() {
-                index.push((i, j));
-                polys.push(r.a.at(i, j));
+            if !sol.a.at(i, j).is_zero() {
+                let parts = push_parts(&mut polys, sol.a_parts(i, j));
+                index.push((i, j, parts));
             }
         }
     }
-    let nz_a = polys.len();
+    let mut c_index = Vec::new();
     for i in 0..n {
-        polys.push(r.c.at(i, 0));
+        if !sol.c.at(i, 0).is_zero() {
+            c_index.push((i, push_parts(&mut polys, sol.c_parts(i))));
+        }
+    }
+    // The back substitution: μ, then A_k,kept and c_k row by row.
+    let nz_c = polys.len();
+    for (mu, a, c) in &sol.back {
+        polys.push(mu);
+        for (row, ct) in a.iter().zip(c) {
+            polys.extend(row.iter().copied());
+            polys.push(ct);
+        }
     }
     // |q̇_i|² (ω_i² on a link written through ω), in the same graph as A and c so that a copy
     // inside c is computed once.
     let speeds: Vec<Poly> = (0..mech.links.len()).map(|i| mech.speed(i)).collect();
-    let nz_c = polys.len();
+    let nz_b = polys.len();
     polys.extend(speeds.iter());
     let nz_v = polys.len();
     polys.extend(extra.iter().copied());
     let roots = b.roots(&polys);
+    let entry = |b: &mut Body, parts: &[Option<usize>]| -> TokenStream {
+        let vals: Vec<Option<TokenStream>> =
+            parts.iter().map(|p| p.map(|k| b.expr(roots[k]))).collect();
+        combine(b, &vals).unwrap_or_default()
+    };
     let mut a: Vec<Vec<Option<TokenStream>>> = vec![vec![None; n]; n];
-    for (k, &(i, j)) in index.iter().enumerate() {
-        let e = b.expr(roots[k]);
-        let nm = format_ident!("_a{}_{}", i, j);
+    for (i, j, parts) in &index {
+        let e = entry(b, parts);
+        let nm = format_ident!("_a{}_{}", label[*i], label[*j]);
         b.bind_named(&nm, e);
-        a[i][j] = Some(quote!(#nm));
+        a[*i][*j] = Some(quote!(#nm));
     }
-    let mut c: Vec<Option<TokenStream>> = Vec::new();
-    for i in 0..n {
-        if r.c.at(i, 0).is_zero() {
-            c.push(None);
-            continue;
+    let mut c: Vec<Option<TokenStream>> = vec![None; n];
+    for (i, parts) in &c_index {
+        let e = entry(b, parts);
+        let nm = format_ident!("_c{}", label[*i]);
+        b.bind_named(&nm, e);
+        c[*i] = Some(quote!(#nm));
+    }
+    let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
+    let mut k = nz_c;
+    for (bi, (_, rows, cs)) in sol.back.iter().enumerate() {
+        let e = b.reciprocal(roots[k]);
+        let nm = format_ident!("_inv_mu{}", bi);
+        b.bind_named(&nm, e);
+        inv_mu.push(quote!(#nm));
+        k += 1;
+        let offset = plan.blocks[bi].offset;
+        let (mut ba, mut bc) = (Vec::new(), Vec::new());
+        for (t, (row, ct)) in rows.iter().zip(cs).enumerate() {
+            let mut entries = Vec::new();
+            for (r, p) in row.iter().enumerate() {
+                entries.push((!p.is_zero()).then(|| {
+                    let e = b.expr(roots[k]);
+                    let nm = format_ident!("_a{}_{}", offset + t, label[r]);
+                    b.bind_named(&nm, e);
+                    quote!(#nm)
+                }));
+                k += 1;
+            }
+            ba.push(entries);
+            bc.push((!ct.is_zero()).then(|| {
+                let e = b.expr(roots[k]);
+                let nm = format_ident!("_c{}", offset + t);
+                b.bind_named(&nm, e);
+                quote!(#nm)
+            }));
+            k += 1;
         }
-        let e = b.expr(roots[nz_a + i]);
-        let nm = format_ident!("_c{}", i);
-        b.bind_named(&nm, e);
-        c.push(Some(quote!(#nm)));
+        back_a.push(ba);
+        back_c.push(bc);
     }
+    debug_assert_eq!(k, nz_b);
     let speeds: Vec<Ident> = (0..mech.links.len())
         .map(|li| {
-            let e = b.expr(roots[nz_c + li]);
+            let e = b.expr(roots[nz_b + li]);
             let nm = format_ident!("_v{}", li);
             b.bind_named(&nm, e);
             nm
         })
         .collect();
-    (System { a, c, speeds }, roots[nz_v..].to_vec())
+    (
+        System {
+            a,
+            c,
+            speeds,
+            inv_mu,
+            back_a,
+            back_c,
+        },
+        roots[nz_v..].to_vec(),
+    )
 }
 
 /// The operations of the reduced system as `forward_dynamics` binds it (`A`, `c`, `|q̇_i|²`
@@ -96,7 +176,7 @@ pub fn system_ops(m: &Checked, mech: &Mechanics) -> u32 {
         nq: mech.links.iter().map(|l| l.q.len()).sum(),
     };
     let mut b = Body::new(&names);
-    let _ = bind_system(&mut b, mech, &[]);
+    let _ = bind_system(&mut b, mech, &Plan::full(&mech.reduced), &[]);
     let (_, ops) = b.finish(&ctx);
     ops.total()
 }
