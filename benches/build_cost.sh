@@ -8,8 +8,60 @@
 # expands faster but takes longer to compile.
 #
 # Usage: benches/build_cost.sh            (from anywhere; needs python3 for the timing tables)
+#
+#        benches/build_cost.sh chain s1|s2 N...
+#
+# The second form measures a chain as a new user meets it: a downstream binary crate that
+# depends on furuta-core (by path) and declares the chain of `chain_cost source` (N links on
+# S¹ or S²); for each N, the wall time and peak memory (of the largest process) of
+# `cargo build --release` of that crate alone (its dependencies built once beforehand, in
+# `target/chain-build/`; wall time and the CPU time of the build's processes), the mean time of one `forward_dynamics` call (2·10⁵ calls at one
+# tangent state) and of one `forward_dynamics_jacobians` call (10⁴ calls). `FURUTA_CORE=<dir>`
+# compiles against another checkout's furuta-core (e.g. an older commit, for a comparison).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+if [ "${1:-}" = chain ]; then
+    shift
+    kind=$1
+    shift
+    per=2
+    [ "$kind" = s2 ] && per=3
+    root=$(pwd)
+    crate="$root/target/chain-build/crate"
+    mkdir -p "$crate/src"
+    printf '[package]\nname = "chain-user"\nversion = "0.1.0"\nedition = "2021"\n\n[dependencies]\nfuruta-core = { path = "%s" }\n\n[workspace]\n' \
+        "${FURUTA_CORE:-$root/furuta-core}" >"$crate/Cargo.toml"
+    cp Cargo.lock "$crate/Cargo.lock"
+    export CARGO_TARGET_DIR="$root/target/chain-build/target"
+    echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
+    cargo build --release -q -p furuta-codegen --example chain_cost
+    cost="$CARGO_TARGET_DIR/release/examples/chain_cost"
+    for n in "$@"; do
+        nq=$((per * n))
+        {
+            "$cost" source "$kind" "$n" | sed "s/pub model Chain[A-Za-z0-9]*/pub model ChainModel/"
+            sed -e "s/@NQ@/$nq/g" -e "s/@PER@/$per/g" -e "s/@N@/$n/g" benches/chain_user.rs.in
+        } >"$crate/src/main.rs"
+        # The dependencies once, untimed (a no-op after the first chain).
+        (cd "$crate" && cargo build --release -q -p furuta-core)
+        touch "$crate/src/main.rs"
+        t0=$(date +%s.%N)
+        (cd "$crate" && /usr/bin/time -f "%M %U %S" -o "$crate/rss" cargo build --release -q)
+        t1=$(date +%s.%N)
+        secs=$(python3 -c "print(f'{$t1 - $t0:.1f}')")
+        read -r kb user sys <"$crate/rss"
+        rss=$(python3 -c "print(f'{$kb / 1024:.0f} MB, CPU {$user + $sys:.1f} s')")
+        # The program is kept (target/chain-build/bin/<tag>-<kind>-<n>, tag from CHAIN_TAG) so
+        # that programs of two builds can be timed in turn afterwards.
+        mkdir -p "$root/target/chain-build/bin"
+        bin="$root/target/chain-build/bin/${CHAIN_TAG:-run}-$kind-$n"
+        cp "$CARGO_TARGET_DIR/release/chain-user" "$bin"
+        run=$("$bin")
+        echo "$kind n=$n: build $secs s, peak RSS $rss, load $(cut -d' ' -f1 /proc/loadavg); $run"
+    done
+    exit 0
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 

@@ -249,3 +249,108 @@ fn anisotropic_sphere_block_agrees_with_automatic_differentiation() {
         assert!(p.residual(&q, &qd, &qdd, &u).norm() < 1e-9 * (1.0 + qdd.norm()));
     }
 }
+
+furuta::pendulum! {
+    /// An arm on S¹ carrying six spherical links, driven at the arm: 19 reduced unknowns, so
+    /// its forward dynamics and Jacobians take the looped solve (as the (S²)ⁿ chains from
+    /// n = 6 on), with an S¹ link and an input (which those chains lack).
+    pub model ArmSixSpheres {
+        parameters {
+            m1: mass = 0.3, m2: mass = 0.1, m3: mass = 0.2, m4: mass = 0.15,
+            m5: mass = 0.25, m6: mass = 0.1, m7: mass = 0.05,
+            L1: length = 0.4, L2: length = 0.3, L3: length = 0.25, L4: length = 0.2,
+            L5: length = 0.35, L6: length = 0.15, L7: length = 0.1, g: real = 9.81,
+        }
+        links { q1: S1, q2: S2, q3: S2, q4: S2, q5: S2, q6: S2, q7: S2 }
+        masses {
+            b1: m1 at L1 * C * q1,
+            b2: m2 at L1 * C * q1 + L2 * q2,
+            b3: m3 at L1 * C * q1 + L2 * q2 + L3 * q3,
+            b4: m4 at L1 * C * q1 + L2 * q2 + L3 * q3 + L4 * q4,
+            b5: m5 at L1 * C * q1 + L2 * q2 + L3 * q3 + L4 * q4 + L5 * q5,
+            b6: m6 at L1 * C * q1 + L2 * q2 + L3 * q3 + L4 * q4 + L5 * q5 + L6 * q6,
+            b7: m7 at L1 * C * q1 + L2 * q2 + L3 * q3 + L4 * q4 + L5 * q5 + L6 * q6 + L7 * q7,
+        }
+        gravity g;
+        torques { u on q1 }
+    }
+}
+
+/// `forward_dynamics_jacobians` against forward-mode dual numbers through `forward_dynamics`
+/// (one evaluation per column), and its `q̈` against `forward_dynamics`, at random states and
+/// parameters.
+fn jacobians_match_dual_numbers<M, MD, const NQ: usize, const NU: usize>(
+    rng: &mut Rng,
+    dims: &[usize],
+    trials: usize,
+) where
+    M: Model<NQ, NU, Scalar = f64> + Default,
+    MD: Model<NQ, NU, Scalar = num_dual::Dual64> + Default,
+{
+    use num_dual::Dual64;
+    for _ in 0..trials {
+        let m: M = params(rng);
+        let mut md = MD::default();
+        for i in 0..M::PARAMETERS.len() {
+            let p = m.parameter(i).expect("parameter");
+            assert!(md.set_parameter(i, Dual64::from_re(p)));
+        }
+        let (q, qd) = states::tangent::<NQ>(rng, dims);
+        let u = SVector::<f64, NU>::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let j = m.forward_dynamics_jacobians(&q, &qd, &u);
+        let qdd = m.forward_dynamics(&q, &qd, &u);
+        close("qdd", &j.qdd, &qdd);
+        let lift = |x: &SVector<f64, NQ>, k: Option<usize>| {
+            SVector::<Dual64, NQ>::from_fn(|i, _| Dual64::new(x[i], f64::from(k == Some(i))))
+        };
+        let lift_u = |k: Option<usize>| {
+            SVector::<Dual64, NU>::from_fn(|i, _| Dual64::new(u[i], f64::from(k == Some(i))))
+        };
+        let scale = 1.0 + qdd.norm();
+        let check = |what: &str, col: SVector<f64, NQ>, dual: SVector<Dual64, NQ>| {
+            let err = (col - dual.map(|x| x.eps)).norm();
+            assert!(err <= 1e-9 * scale, "{what}: error {err:e}");
+            close(what, &dual.map(|x| x.re), &qdd);
+        };
+        for k in 0..NQ {
+            let d = md.forward_dynamics(&lift(&q, Some(k)), &lift(&qd, None), &lift_u(None));
+            check("∂q̈/∂q", j.q.column(k).into_owned(), d);
+            let d = md.forward_dynamics(&lift(&q, None), &lift(&qd, Some(k)), &lift_u(None));
+            check("∂q̈/∂q̇", j.qd.column(k).into_owned(), d);
+        }
+        for k in 0..NU {
+            let d = md.forward_dynamics(&lift(&q, None), &lift(&qd, None), &lift_u(Some(k)));
+            check("∂q̈/∂u", j.u.column(k).into_owned(), d);
+        }
+    }
+}
+
+/// The looped solve (the (S²)⁶ … (S²)⁸ chains and a mixed S¹ × (S²)⁶ model with an input):
+/// forward dynamics against the run-time route (the chains, above) or the generated residual
+/// (the equations before reduction: the mixed model), and Jacobians against dual numbers.
+#[test]
+fn looped_solve_jacobians_agree_with_dual_numbers() {
+    let mut rng = states::rng(11);
+    jacobians_match_dual_numbers::<chains::ChainS2x6, chains::ChainS2x6<num_dual::Dual64>, 18, 0>(
+        &mut rng,
+        &[3; 6],
+        3,
+    );
+    jacobians_match_dual_numbers::<chains::ChainS2x8, chains::ChainS2x8<num_dual::Dual64>, 24, 0>(
+        &mut rng,
+        &[3; 8],
+        2,
+    );
+    let dims = [2, 3, 3, 3, 3, 3, 3];
+    jacobians_match_dual_numbers::<ArmSixSpheres, ArmSixSpheres<num_dual::Dual64>, 20, 1>(
+        &mut rng, &dims, 3,
+    );
+    let m = ArmSixSpheres::default();
+    for _ in 0..5 {
+        let (q, qd) = states::tangent::<20>(&mut rng, &dims);
+        let u = Vector1::new(rng.uniform(-1.0, 1.0));
+        let qdd = m.forward_dynamics(&q, &qd, &u);
+        let r = m.residual(&q, &qd, &qdd, &u);
+        assert!(r.norm() < 1e-9 * (1.0 + qdd.norm()), "residual {r:?}");
+    }
+}

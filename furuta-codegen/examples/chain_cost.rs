@@ -3,7 +3,11 @@
 //!
 //! ```text
 //! cargo run --release -p furuta-codegen --example chain_cost -- [s1|s2] N...
+//! cargo run --release -p furuta-codegen --example chain_cost -- source [s1|s2] N
 //! ```
+//!
+//! The second form prints the chain's `furuta_core::pendulum!` invocation instead (what
+//! `benches/build_cost.sh chain` compiles in a downstream crate).
 //!
 //! The chain is that of `tests/chains_file.rs`, `x_a = Σ_{k≤a} L_k r(q_k)` with a point mass at
 //! each joint end and gravity, but with `m_k = 0.1 k`, `L_k = 0.9 − 0.05 k` so that n may exceed 8.
@@ -40,7 +44,17 @@ fn chain(s2: bool, n: usize) -> String {
 }
 
 fn main() {
-    let mut args = std::env::args().skip(1);
+    let mut args = std::env::args().skip(1).peekable();
+    if args.peek().map(String::as_str) == Some("source") {
+        args.next();
+        let s2 = args.next().as_deref() != Some("s1");
+        let n: usize = args
+            .next()
+            .and_then(|a| a.parse().ok())
+            .expect("usage: chain_cost source s1|s2 N");
+        println!("furuta_core::pendulum! {{\n{}}}", chain(s2, n));
+        return;
+    }
     let s2 = args.next().as_deref() != Some("s1");
     for n in args.map(|a| a.parse::<usize>().expect("N is a number")) {
         let src: proc_macro2::TokenStream = format!("::furuta; {}", chain(s2, n))

@@ -15,6 +15,9 @@ pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method 
 
 /// `forward_dynamics` emitted into a given (plain or prepared) body.
 pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mechanics) -> Method {
+    if super::looped::looped(mech) {
+        return super::looped::forward_in(ctx, b, names, mech);
+    }
     let vq = vec_ty(ctx, ctx.nq);
     let vu = vec_ty(ctx, names.inputs.len());
     let (sys, _) = bind_system(&mut b, mech, &[]);

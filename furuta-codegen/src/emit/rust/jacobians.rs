@@ -22,8 +22,8 @@ use quote::{format_ident, quote};
 
 /// One variable the Jacobians differentiate by: a symbol, the tag of its locals, and where its
 /// column is (`Q`/`Qd`: ambient index; `Input`: input index).
-struct Var {
-    sym: Sym,
+pub(super) struct Var {
+    pub(super) sym: Sym,
     tag: String,
     col: usize,
 }
@@ -36,7 +36,7 @@ impl Var {
 }
 
 /// The variables in column order: every `q`, every `q̇`, every input.
-fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
+pub(super) fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
     let mut vars: Vec<Var> = Vec::new();
     for (prefix, velocity) in [("q", false), ("qd", true)] {
         for (l, link) in mech.links.iter().enumerate() {
@@ -62,16 +62,16 @@ fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
 }
 
 /// Per variable, the nonzero `∂c_i/∂x` and `∂a_ij/∂x` (`j ≤ i`), as indices into `polys`.
-struct Derivatives {
-    polys: Vec<Poly>,
+pub(super) struct Derivatives {
+    pub(super) polys: Vec<Poly>,
     /// `dc[v][i]`: `∂c_i/∂x_v`, `None` when zero.
-    dc: Vec<Vec<Option<usize>>>,
+    pub(super) dc: Vec<Vec<Option<usize>>>,
     /// `da[v]`: the nonzero `(i, j, ∂a_ij/∂x_v)`.
-    da: Vec<Vec<(usize, usize, usize)>>,
+    pub(super) da: Vec<Vec<(usize, usize, usize)>>,
 }
 
 impl Derivatives {
-    fn new(r: &Reduced, vars: &[Var]) -> Self {
+    pub(super) fn new(r: &Reduced, vars: &[Var]) -> Self {
         let n = r.a.rows;
         let mut d = Derivatives {
             polys: Vec::new(),
@@ -340,6 +340,9 @@ impl Jac<'_, '_> {
 
 /// `forward_dynamics_jacobians`: `q̈` with `∂q̈/∂q`, `∂q̈/∂q̇` and `∂q̈/∂u`.
 pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    if super::looped::looped(mech) {
+        return super::looped::jacobians(ctx, names, mech);
+    }
     let nq = ctx.nq;
     let nu = names.inputs.len();
     let vars = variables(ctx, mech, nu);

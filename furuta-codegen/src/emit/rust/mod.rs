@@ -4,17 +4,20 @@
 //! used more than once becomes a `let`, everything else is inlined. The forward dynamics
 //! ([`forward`]) and its Jacobians ([`jacobians`]) end with an unrolled LDLᵀ solve ([`solve`])
 //! of the reduced system ([`reduced`]), in a fill-reducing order, whose structural zeros are
-//! skipped; [`methods`] assembles every method of the generated `impl`.
+//! skipped; above [`LOOP_THRESHOLD`] unknowns that solve runs in loops over stack arrays
+//! instead ([`looped`]); [`methods`] assembles every method of the generated `impl`.
 
 pub mod body;
 mod forward;
 mod jacobians;
+mod looped;
 pub mod methods;
 pub mod prepared;
 mod reduced;
 mod solve;
 
 pub use body::{Body, OpCount};
+pub use looped::LOOP_THRESHOLD;
 pub use methods::methods;
 
 use proc_macro2::TokenStream;
