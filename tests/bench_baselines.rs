@@ -332,14 +332,10 @@ fn jacobians_match_dual_numbers<M, MD, const NQ: usize, const NU: usize>(
 fn looped_solve_jacobians_agree_with_dual_numbers() {
     let mut rng = states::rng(11);
     jacobians_match_dual_numbers::<chains::ChainS2x6, chains::ChainS2x6<num_dual::Dual64>, 18, 0>(
-        &mut rng,
-        &[3; 6],
-        3,
+        &mut rng, &[3; 6], 3,
     );
     jacobians_match_dual_numbers::<chains::ChainS2x8, chains::ChainS2x8<num_dual::Dual64>, 24, 0>(
-        &mut rng,
-        &[3; 8],
-        2,
+        &mut rng, &[3; 8], 2,
     );
     let dims = [2, 3, 3, 3, 3, 3, 3];
     jacobians_match_dual_numbers::<ArmSixSpheres, ArmSixSpheres<num_dual::Dual64>, 20, 1>(

@@ -236,25 +236,32 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
     }
 }
 
-/// The terms `(subtracted, term)` that column `var` of the Jacobian adds to row `k` of link
-/// `li` beside `B_i ∂w_i/∂x`: `∂(B_i w_i)/∂q_im` and `−∂(|q̇_i|² q_i)/∂x`.
+/// One link as the Jacobian's direct terms see it: its manifold, the offset of its block of
+/// `w`, its components' and velocities' locals, and its `|q̇_i|²`.
+struct LinkView<'a> {
+    manifold: Manifold,
+    w0: usize,
+    q: &'a [proc_macro2::Ident],
+    qd: &'a [proc_macro2::Ident],
+    speed: &'a proc_macro2::Ident,
+}
+
+/// The terms `(subtracted, term)` that the column of `sym` adds to row `k` of link `li`
+/// beside `B_i ∂w_i/∂x`: `∂(B_i w_i)/∂q_im` and `−∂(|q̇_i|² q_i)/∂x`.
 fn direct_terms(
     b: &mut Body,
-    mech: &Mechanics,
     sym: Sym,
     li: usize,
     k: usize,
-    w0: usize,
-    q: &[proc_macro2::Ident],
-    qdn: &[proc_macro2::Ident],
-    speed: &proc_macro2::Ident,
+    link: &LinkView,
     two: &TokenStream,
 ) -> Vec<(bool, TokenStream)> {
     let mut terms = Vec::new();
+    let w0 = link.w0;
     match sym {
         Sym::Q(l, m) if l as usize == li => {
             let m = m as usize;
-            match mech.manifolds[li] {
+            match link.manifold {
                 Manifold::S1 => match (m, k) {
                     (0, 1) => terms.push((false, quote!(_w[#w0]))),
                     (1, 0) => terms.push((true, quote!(_w[#w0]))),
@@ -263,19 +270,21 @@ fn direct_terms(
                 Manifold::S2 => {
                     // (w × e_m)_k = ε_{k a m} w_a, a the third index.
                     if k != m {
-                        let a = w0 + 3 - k - m;
-                        let positive = (k + 1) % 3 == 3 - k - m;
-                        terms.push((!positive, quote!(_w[#a])));
+                        let a = 3 - k - m;
+                        let positive = (k + 1) % 3 == a;
+                        let wa = w0 + a;
+                        terms.push((!positive, quote!(_w[#wa])));
                     }
                 }
             }
             if k == m {
-                terms.push((true, quote!(#speed)));
+                let v2 = link.speed;
+                terms.push((true, quote!(#v2)));
             }
         }
         Sym::Qd(l, m) if l as usize == li => {
             // ∂(|q̇_i|² q_i)/∂q̇_im = 2 q̇_im q_i.
-            let (dm, qk) = (&qdn[m as usize], &q[k]);
+            let (dm, qk) = (&link.qd[m as usize], &link.q[k]);
             let t = b.mul(two, &quote!(#dm));
             terms.push((true, b.mul(&t, &quote!(#qk))));
         }
@@ -354,18 +363,14 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
         for (li, (q, qdn)) in ids.iter().enumerate() {
             for k in 0..q.len() {
                 let row = ctx.offsets[li] + k;
-                let terms = direct_terms(
-                    &mut b,
-                    mech,
-                    v.sym,
-                    li,
-                    k,
-                    woff[li],
+                let link = LinkView {
+                    manifold: mech.manifolds[li],
+                    w0: woff[li],
                     q,
-                    qdn,
-                    &s.speeds[li],
-                    &two,
-                );
+                    qd: qdn,
+                    speed: &s.speeds[li],
+                };
+                let terms = direct_terms(&mut b, v.sym, li, k, &link, &two);
                 for (neg, t) in terms {
                     let e = if neg {
                         b.sub(&quote!(_jac[#vi][#row]), &t)
