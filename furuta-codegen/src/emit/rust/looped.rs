@@ -156,9 +156,8 @@ fn substitute_many(n: usize) -> TokenStream {
     }
 }
 
-/// The reduced system bound in `b` (with the `extra` polynomials in its graph), and the
-/// statements that store it, factorise `A` and solve for `w` into the array `_w`; returns the
-/// statements, the roots of `extra`, the speeds, and `w` as the entries `_w[i]`.
+/// The looped solve of a reduced system: the statements, the roots of the extra polynomials,
+/// each link's `|q̇_i|²`, `w` as the entries `_w[i]`, and the operations of the loops.
 struct Solved {
     code: TokenStream,
     roots: Vec<crate::symbolic::graph::Id>,
@@ -167,6 +166,8 @@ struct Solved {
     ops: OpCount,
 }
 
+/// Binds the reduced system in `b` (with the `extra` polynomials in its graph), and emits the
+/// statements that store it, factorise `A` and solve for `w` into the array `_w`.
 fn solve_system(b: &mut Body, mech: &Mechanics, extra: &[&Poly]) -> Solved {
     let n = mech.reduced.a.rows;
     let (sys, roots) = bind_system(b, mech, extra);
