@@ -40,7 +40,9 @@ pub fn apply(m: &Checked, mech: &mut Mechanics) {
     let s1: Vec<usize> = (0..mech.manifolds.len())
         .filter(|&i| mech.manifolds[i] == Manifold::S1)
         .collect();
-    if s1.is_empty() {
+    // The looped solve of long chains (`emit::rust::LOOP_THRESHOLD`) differentiates the
+    // componentwise form only.
+    if s1.is_empty() || mech.reduced.a.rows >= crate::emit::rust::LOOP_THRESHOLD {
         return;
     }
     let c = rewrite(mech, &mech.reduced.c, &s1);

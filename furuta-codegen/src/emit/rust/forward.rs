@@ -16,6 +16,9 @@ pub(super) fn forward(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method 
 
 /// `forward_dynamics` emitted into a given (plain or prepared) body, in the model's plan.
 pub(super) fn forward_in(ctx: &EmitCtx, b: Body, names: &Names, mech: &Mechanics) -> Method {
+    if super::looped::looped(mech) {
+        return super::looped::forward_in(ctx, b, names, mech);
+    }
     forward_with(ctx, b, names, mech, &Plan::choose(names, mech))
 }
 

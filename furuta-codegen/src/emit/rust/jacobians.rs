@@ -25,8 +25,8 @@ use quote::{format_ident, quote};
 
 /// One variable the Jacobians differentiate by: a symbol, the tag of its locals, and where its
 /// column is (`Q`/`Qd`: ambient index; `Input`: input index).
-struct Var {
-    sym: Sym,
+pub(super) struct Var {
+    pub(super) sym: Sym,
     tag: String,
     col: usize,
 }
@@ -39,7 +39,7 @@ impl Var {
 }
 
 /// The variables in column order: every `q`, every `q̇`, every input.
-fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
+pub(super) fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
     let mut vars: Vec<Var> = Vec::new();
     for (prefix, velocity) in [("q", false), ("qd", true)] {
         for (l, link) in mech.links.iter().enumerate() {
@@ -79,12 +79,12 @@ fn rate_variables(mech: &Mechanics) -> Vec<Var> {
 
 /// Per variable, the nonzero `∂ĉ_i/∂x` and `∂â_ij/∂x` (`j ≤ i`) of the solved system, and
 /// those of the back substitution, as indices into `polys`.
-struct Derivatives {
-    polys: Vec<Poly>,
+pub(super) struct Derivatives {
+    pub(super) polys: Vec<Poly>,
     /// `dc[v][i]`: `∂ĉ_i/∂x_v`, `None` when zero.
-    dc: Vec<Vec<Option<usize>>>,
+    pub(super) dc: Vec<Vec<Option<usize>>>,
     /// `da[v]`: the nonzero `(i, j, ∂â_ij/∂x_v)`.
-    da: Vec<Vec<(usize, usize, usize)>>,
+    pub(super) da: Vec<Vec<(usize, usize, usize)>>,
     /// `bc[v][b][t]`: `∂c_k/∂x_v` of row `t` of eliminated block `b`.
     bc: Vec<Vec<Vec<Option<usize>>>>,
     /// `ba[v]`: the nonzero `(b, t, r, ∂A_k,r/∂x_v)` of the eliminated blocks.
@@ -92,7 +92,7 @@ struct Derivatives {
 }
 
 impl Derivatives {
-    fn new(sol: &Solved, vars: &[Var]) -> Self {
+    pub(super) fn new(sol: &Solved, vars: &[Var]) -> Self {
         let r = sol;
         let n = r.a.rows;
         let mut d = Derivatives {
@@ -530,6 +530,9 @@ impl Jac<'_, '_> {
 
 /// `forward_dynamics_jacobians`: `q̈` with `∂q̈/∂q`, `∂q̈/∂q̇` and `∂q̈/∂u`.
 pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    if super::looped::looped(mech) {
+        return super::looped::jacobians(ctx, names, mech);
+    }
     let nq = ctx.nq;
     let nu = names.inputs.len();
     let mut vars = variables(ctx, mech, nu);
