@@ -3,14 +3,18 @@
 //!
 //! `cargo bench --bench integrators`. Each run integrates from a swinging state with `u = 0`:
 //! RK4 and the LGVI take 1000 steps of 1 ms, Dormand–Prince runs 1 s at `rtol = atol = 1e-9`.
-//! The times include the diagnostics every run tracks (energy and constraint errors per step).
+//! The times include the diagnostics: constraint errors of every state and, by default, the
+//! energy at the two ends of the run; the `*_energy_each` rows measure the energy of every state
+//! as well (`EnergyCheck::EveryStep`, what the command line asks for). The `parts/*` rows time
+//! the model functions one LGVI step calls, and the last table adds them up per step with the
+//! counts of the run (residuals and Newton matrices per step), against the step's time.
 
 use std::hint::black_box;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use furuta::integrate::{zero_input, DormandPrince, FixedStep, Integrator, Lgvi, Rk4};
+use furuta::integrate::{zero_input, DormandPrince, EnergyCheck, FixedStep, Integrator, Lgvi, Rk4};
 use furuta::models::{Conventional, Modified2Dof, Modified3Dof};
 use furuta::nalgebra::{SVector, Vector3, Vector4, Vector5};
 use furuta::state::State;
@@ -24,6 +28,7 @@ struct Record {
     elements: u64,
     evaluations_per_step: f64,
     newton_per_step: Option<f64>,
+    jacobians_per_step: Option<f64>,
 }
 
 static RECORDS: Mutex<Vec<Record>> = Mutex::new(Vec::new());
@@ -41,16 +46,39 @@ fn record(model: &'static str, what: &'static str, elapsed: Duration, elements: 
             elements,
             evaluations_per_step: 0.0,
             newton_per_step: None,
+            jacobians_per_step: None,
         });
     }
 }
 
-fn annotate(model: &'static str, what: &'static str, evals: f64, newton: Option<f64>) {
+fn annotate(model: &'static str, what: &'static str, evals: f64, newton: Option<(f64, f64)>) {
     let mut r = RECORDS.lock().unwrap();
     if let Some(x) = r.iter_mut().find(|x| x.model == model && x.what == what) {
         x.evaluations_per_step = evals;
-        x.newton_per_step = newton;
+        x.newton_per_step = newton.map(|n| n.0);
+        x.jacobians_per_step = newton.map(|n| n.1);
     }
+}
+
+/// Times `f` (one call per iteration) as `parts/<what>`.
+fn part<F: FnMut()>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    model: &'static str,
+    what: &'static str,
+    mut f: F,
+) {
+    g.throughput(Throughput::Elements(1));
+    g.bench_function(what, |b| {
+        b.iter_custom(|iters| {
+            let start = Instant::now();
+            for _ in 0..iters {
+                f();
+            }
+            let el = start.elapsed();
+            record(model, what, el, iters);
+            el
+        })
+    });
 }
 
 const STEPS: usize = 1000;
@@ -119,11 +147,62 @@ where
             M::NAME,
             what,
             probe.evaluations as f64 / probe.steps as f64,
-            probe.newton.map(|n| n.mean(probe.steps)),
+            probe
+                .newton
+                .map(|n| (n.mean(probe.steps), n.jacobians as f64 / probe.steps as f64)),
         );
     }
+    let each = EnergyCheck::EveryStep;
     fixed(&mut g, "rk4", Rk4::new(H), &model, &s0);
+    fixed(
+        &mut g,
+        "rk4_energy_each",
+        Rk4::new(H).with_energy(each),
+        &model,
+        &s0,
+    );
     fixed(&mut g, "lgvi", Lgvi::new(H), &model, &s0);
+    fixed(
+        &mut g,
+        "lgvi_energy_each",
+        Lgvi::new(H).with_energy(each),
+        &model,
+        &s0,
+    );
+
+    // The model functions of an LGVI step, one call each.
+    let (q, qd) = (*s0.q(), *s0.qd());
+    part(&mut g, name, "parts/mass_matrix", || {
+        black_box(model.mass_matrix(black_box(&q)));
+    });
+    part(&mut g, name, "parts/kinetic_gradient", || {
+        black_box(model.kinetic_gradient(black_box(&q), black_box(&qd)));
+    });
+    part(&mut g, name, "parts/generalized_force", || {
+        black_box(model.generalized_force(black_box(&q), black_box(&qd), black_box(&u)));
+    });
+    part(&mut g, name, "parts/potential_gradient", || {
+        black_box(model.potential_gradient(black_box(&q)));
+    });
+    part(&mut g, name, "parts/momentum_jacobian", || {
+        black_box(model.momentum_jacobian(black_box(&q), black_box(&qd)));
+    });
+    part(&mut g, name, "parts/kinetic_gradient_jacobians", || {
+        black_box(model.kinetic_gradient_jacobians(black_box(&q), black_box(&qd)));
+    });
+    part(&mut g, name, "parts/force_velocity_jacobian", || {
+        black_box(model.generalized_force_velocity_jacobian(
+            black_box(&q),
+            black_box(&qd),
+            black_box(&u),
+        ));
+    });
+    part(&mut g, name, "parts/energy", || {
+        black_box(
+            model.kinetic_energy(black_box(&q), black_box(&qd))
+                + model.potential_energy(black_box(&q)),
+        );
+    });
 
     let dp = DormandPrince::new(1e-9, 1e-9);
     let probe = dp
@@ -191,7 +270,7 @@ fn print_table() {
         "Newton/step",
         "× its evals"
     );
-    for x in r.iter() {
+    for x in r.iter().filter(|x| !x.what.starts_with("parts/")) {
         let ns = x.elapsed.as_nanos() as f64 / x.elements.max(1) as f64;
         let fd = r
             .iter()
@@ -228,6 +307,63 @@ fn print_table() {
          × forward dyn.: cost of one step in forward-dynamics evaluations of the same model; \
          × its evals: a Runge–Kutta step over the evaluations it makes, diagnostics included)"
     );
+    lgvi_breakdown(&r);
+}
+
+/// Where an LGVI step's time goes: the model functions it calls (timed alone, times the calls
+/// per step of the benchmark's run) and the rest (the integrator's own arithmetic: frames,
+/// chords, products with the block-diagonal factors, the solves, the driver and diagnostics).
+fn lgvi_breakdown(r: &[Record]) {
+    let cost = |model: &str, what: &str| {
+        r.iter()
+            .find(|y| y.model == model && y.what == what)
+            .map(|y| y.elapsed.as_nanos() as f64 / y.elements.max(1) as f64)
+    };
+    println!();
+    println!("LGVI step: ns per step in the model functions (calls per step × ns per call)");
+    for x in r.iter().filter(|x| x.what == "lgvi") {
+        let (Some(jac), true) = (x.jacobians_per_step, x.elements > 0) else {
+            continue;
+        };
+        let res = x.evaluations_per_step;
+        let step = x.elapsed.as_nanos() as f64 / x.elements as f64;
+        // Per residual: mass_matrix, kinetic_gradient, generalized_force; per Newton matrix:
+        // the three Jacobians; per step: two potential gradients, the warm start's forward
+        // dynamics, and the end of the step's mass matrix and generalized force.
+        let calls: [(&str, f64); 9] = [
+            ("parts/mass_matrix", res + 1.0),
+            ("parts/kinetic_gradient", res),
+            ("parts/generalized_force", res + 1.0),
+            ("parts/potential_gradient", 2.0),
+            ("forward_dynamics", 1.0),
+            ("parts/momentum_jacobian", jac),
+            ("parts/kinetic_gradient_jacobians", jac),
+            ("parts/force_velocity_jacobian", jac),
+            ("parts/energy", 0.0),
+        ];
+        let mut total = 0.0;
+        let mut line = String::new();
+        for (what, n) in calls {
+            let Some(c) = cost(x.model, what) else {
+                continue;
+            };
+            if n > 0.0 {
+                total += n * c;
+                line.push_str(&format!(
+                    " {}: {n:.2} × {c:.1};",
+                    what.trim_start_matches("parts/")
+                ));
+            }
+        }
+        println!(
+            "{:<14} step {step:.1} ns = model functions {total:.1} ns ({:.0} %) + rest {:.1} ns ({:.0} %);{line} energy (per state, not in the default step): {:.1}",
+            x.model,
+            100.0 * total / step,
+            step - total,
+            100.0 * (step - total) / step,
+            cost(x.model, "parts/energy").unwrap_or(f64::NAN),
+        );
+    }
 }
 
 fn main() {

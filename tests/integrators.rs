@@ -978,3 +978,87 @@ fn lgvi_newton_iteration_stays_quadratic_with_friction_and_back_emf() {
     assert!(n.mean(d.steps) < 2.5, "{n:?}");
     assert!(n.max <= 3 && n.max_relative_residual <= 16.0 * f64::EPSILON);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Energy diagnostics.
+
+/// The energy diagnostics against the energy recomputed from the states the observer sees, for
+/// every method: with `EnergyCheck::EveryStep` the largest error over all of them, by default
+/// (`EnergyCheck::Ends`) the error of the returned state; the trajectory is the same either way.
+#[test]
+fn energy_diagnostics_match_the_energy_recomputed_from_the_states() {
+    use furuta::integrate::{EnergyCheck, Method, Plan, Span};
+    assert_eq!(Rk4::new(0.01).energy, EnergyCheck::Ends);
+    assert_eq!(Lgvi::new(0.01).energy, EnergyCheck::Ends);
+    assert_eq!(DormandPrince::new(1e-8, 1e-8).energy, EnergyCheck::Ends);
+    let m = Modified3Dof::default();
+    let s0 = state_3dof(&m);
+    let e0 = m.energy(s0.q(), s0.qd());
+    for method in Method::ALL {
+        let run = |energy| {
+            let plan = Plan {
+                method,
+                dt: 0.01,
+                span: Span::Steps(300),
+                tol: 1e-7,
+                energy,
+            };
+            let mut seen = Vec::new();
+            let run = plan
+                .integrate(&m, &s0, zero_input, |_, s| seen.push(*s))
+                .unwrap();
+            (run, seen)
+        };
+        let (each, seen_each) = run(EnergyCheck::EveryStep);
+        let (ends, seen_ends) = run(EnergyCheck::Ends);
+        assert_eq!(seen_each, seen_ends, "{method:?}");
+        assert_eq!(each.state, ends.state, "{method:?}");
+        assert!(seen_each.len() > 100, "{method:?}");
+        // Every state, recomputed.
+        let err = |s: &State<5>| (m.energy(s.q(), s.qd()) - e0).abs();
+        let kinetic = |s: &State<5>| m.kinetic_energy(s.q(), s.qd());
+        let max_err = seen_each.iter().map(err).fold(0.0, f64::max);
+        let max_t = seen_each.iter().map(kinetic).fold(0.0, f64::max);
+        let d = each.diagnostics.energy;
+        assert_eq!(d.initial, e0);
+        assert_eq!(d.max_abs, max_err, "{method:?}");
+        assert_eq!(d.scale, max_t, "{method:?}");
+        assert_eq!(d.max_rel, max_err / max_t, "{method:?}");
+        assert_eq!(d.final_abs, err(seen_each.last().unwrap()), "{method:?}");
+        // The two ends, recomputed: the final error is also the largest.
+        let d = ends.diagnostics.energy;
+        let last = err(&ends.state);
+        assert_eq!(d.initial, e0);
+        assert_eq!(d.final_abs, last, "{method:?}");
+        assert_eq!(d.max_abs, last, "{method:?}");
+        assert_eq!(
+            d.scale,
+            kinetic(&s0).max(kinetic(&ends.state)),
+            "{method:?}"
+        );
+        assert_eq!(d.max_rel, last / d.scale, "{method:?}");
+        assert!(
+            last > 0.0 && last <= max_err,
+            "{method:?}: {last:e} vs {max_err:e}"
+        );
+        // The rest of the diagnostics does not depend on the choice.
+        let (a, b) = (each.diagnostics, ends.diagnostics);
+        assert_eq!(
+            (
+                a.steps,
+                a.evaluations,
+                a.constraints,
+                a.unprojected,
+                a.newton
+            ),
+            (
+                b.steps,
+                b.evaluations,
+                b.constraints,
+                b.unprojected,
+                b.newton
+            ),
+            "{method:?}"
+        );
+    }
+}

@@ -185,6 +185,7 @@ where
         dt: args.dt,
         span: args.span,
         tol: args.tol,
+        energy: integrate::EnergyCheck::EveryStep,
     };
     plan.integrate(model, s0, control, observer)
 }

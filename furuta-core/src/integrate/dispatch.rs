@@ -3,7 +3,7 @@
 
 use nalgebra::SVector;
 
-use super::{DormandPrince, FixedStep, IntegrateError, Integrator, Lgvi, Rk4, Run};
+use super::{DormandPrince, EnergyCheck, FixedStep, IntegrateError, Integrator, Lgvi, Rk4, Run};
 use crate::model::Model;
 use crate::state::State;
 
@@ -49,11 +49,13 @@ pub enum Span {
 }
 
 /// A run chosen at run time: the method, its step size (the largest step for
-/// [`Method::Dopri`]), how long, and dopri's tolerance (relative and absolute; unused by the
-/// fixed-step methods).
+/// [`Method::Dopri`]), how long, dopri's tolerance (relative and absolute; unused by the
+/// fixed-step methods), and where the diagnostics measure the energy (the command line and the
+/// Python package ask for [`EnergyCheck::EveryStep`], so that the maximum energy error they
+/// report covers the whole trajectory).
 ///
 /// ```
-/// use furuta_core::integrate::{zero_input, Method, Plan, Span};
+/// use furuta_core::integrate::{zero_input, EnergyCheck, Method, Plan, Span};
 /// use furuta_core::state::State;
 /// use furuta_core::nalgebra::Vector2;
 /// furuta_core::pendulum! {
@@ -70,7 +72,13 @@ pub enum Span {
 /// let ends: Vec<_> = Method::ALL
 ///     .into_iter()
 ///     .map(|method| {
-///         let plan = Plan { method, dt: 1e-3, span: Span::Until(0.5), tol: 1e-10 };
+///         let plan = Plan {
+///             method,
+///             dt: 1e-3,
+///             span: Span::Until(0.5),
+///             tol: 1e-10,
+///             energy: EnergyCheck::EveryStep,
+///         };
 ///         plan.integrate(&p, &s0, zero_input, |_, _| {}).unwrap()
 ///     })
 ///     .collect();
@@ -89,6 +97,8 @@ pub struct Plan {
     pub span: Span,
     /// Relative and absolute tolerance of [`Method::Dopri`].
     pub tol: f64,
+    /// Where the diagnostics measure the energy.
+    pub energy: EnergyCheck,
 }
 
 impl Plan {
@@ -115,18 +125,18 @@ impl Plan {
     {
         let dt = self.dt;
         match (self.method, self.span) {
-            (Method::Rk4, Span::Steps(n)) => {
-                Rk4::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-            }
-            (Method::Rk4, Span::Until(t)) => {
-                Rk4::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-            }
-            (Method::Lgvi, Span::Steps(n)) => {
-                Lgvi::new(dt).integrate_steps(model, s0, 0.0, n, control, observer)
-            }
-            (Method::Lgvi, Span::Until(t)) => {
-                Lgvi::new(dt).integrate_until(model, s0, 0.0, t, control, observer)
-            }
+            (Method::Rk4, Span::Steps(n)) => Rk4::new(dt)
+                .with_energy(self.energy)
+                .integrate_steps(model, s0, 0.0, n, control, observer),
+            (Method::Rk4, Span::Until(t)) => Rk4::new(dt)
+                .with_energy(self.energy)
+                .integrate_until(model, s0, 0.0, t, control, observer),
+            (Method::Lgvi, Span::Steps(n)) => Lgvi::new(dt)
+                .with_energy(self.energy)
+                .integrate_steps(model, s0, 0.0, n, control, observer),
+            (Method::Lgvi, Span::Until(t)) => Lgvi::new(dt)
+                .with_energy(self.energy)
+                .integrate_until(model, s0, 0.0, t, control, observer),
             (Method::Dopri, span) => {
                 let t_end = match span {
                     Span::Steps(n) => n as f64 * dt,
@@ -136,7 +146,7 @@ impl Plan {
                 let dopri = DormandPrince {
                     h_max: dt,
                     max_steps: expected.saturating_mul(100).clamp(1_000_000, 100_000_000),
-                    ..DormandPrince::new(self.tol, self.tol)
+                    ..DormandPrince::new(self.tol, self.tol).with_energy(self.energy)
                 };
                 dopri.integrate_until(model, s0, 0.0, t_end, control, observer)
             }

@@ -2,7 +2,7 @@
 
 use nalgebra::SVector;
 
-use super::diagnostics::Tracker;
+use super::diagnostics::{EnergyCheck, Tracker};
 use super::{check_span, check_start, input, IntegrateError, Integrator, Run};
 use crate::model::{Manifold, Model};
 use crate::state::{project_ambient, project_measured, State};
@@ -61,11 +61,14 @@ pub struct DormandPrince {
     pub h_max: f64,
     /// Most steps (accepted and rejected) before the run fails.
     pub max_steps: usize,
+    /// Where the diagnostics measure the energy.
+    pub energy: EnergyCheck,
 }
 
 impl DormandPrince {
     /// The integrator with tolerances `rtol`, `atol` (validated when a run starts), an automatic
-    /// first step, no largest step and at most 10⁸ steps.
+    /// first step, no largest step, at most 10⁸ steps, and the energy measured at the two ends
+    /// of a run ([`EnergyCheck::Ends`]).
     #[must_use]
     pub const fn new(rtol: f64, atol: f64) -> Self {
         Self {
@@ -74,7 +77,14 @@ impl DormandPrince {
             h_initial: None,
             h_max: f64::INFINITY,
             max_steps: 100_000_000,
+            energy: EnergyCheck::Ends,
         }
+    }
+
+    /// The same, measuring the energy where `energy` says.
+    #[must_use]
+    pub const fn with_energy(self, energy: EnergyCheck) -> Self {
+        Self { energy, ..self }
     }
 }
 
@@ -172,7 +182,7 @@ impl Integrator for DormandPrince {
         };
 
         let (mut q, mut v) = (*initial.q(), *initial.qd());
-        let mut tracker = Tracker::new(model, &q, &v);
+        let mut tracker = Tracker::new(model, &q, &v, self.energy);
         observer(t0, initial);
         let mut t = t0;
         let span = t_end - t0;
@@ -290,13 +300,15 @@ impl Integrator for DormandPrince {
                 h *= fac.min(1.0);
             }
         }
+        let state = {
+            let (mut q, mut v) = (q, v);
+            project_ambient(manifolds, &mut q, &mut v);
+            State::new_unchecked(manifolds, q, v)
+        };
+        tracker.finish(model, state.q(), state.qd());
         Ok(Run {
             t,
-            state: {
-                let (mut q, mut v) = (q, v);
-                project_ambient(manifolds, &mut q, &mut v);
-                State::new_unchecked(manifolds, q, v)
-            },
+            state,
             diagnostics: tracker.diag,
         })
     }

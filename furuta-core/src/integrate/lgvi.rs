@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::diagnostics::{NewtonStats, Tracker};
+use super::diagnostics::{EnergyCheck, NewtonStats, Tracker};
 use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
 use crate::state::{measure, offsets, LinkErrors, State};
@@ -78,7 +78,7 @@ const NEWTON_TOLERANCE: f64 = 16.0;
 /// # Example
 ///
 /// ```
-/// use furuta_core::integrate::{FixedStep, Lgvi, zero_input};
+/// use furuta_core::integrate::{EnergyCheck, FixedStep, Lgvi, zero_input};
 /// use furuta_core::state::State;
 /// use furuta_core::nalgebra::Vector2;
 /// furuta_core::pendulum! {
@@ -92,9 +92,13 @@ const NEWTON_TOLERANCE: f64 = 16.0;
 /// }
 /// let p = Planar::default();
 /// let s0 = State::for_model(&p, Vector2::new(1.0, 0.0), Vector2::zeros()).unwrap();
-/// let run = Lgvi::new(0.01).integrate_steps(&p, &s0, 0.0, 10_000, zero_input, |_, _| {}).unwrap();
+/// let run = Lgvi::new(0.01)
+///     .with_energy(EnergyCheck::EveryStep)
+///     .integrate_steps(&p, &s0, 0.0, 10_000, zero_input, |_, _| {})
+///     .unwrap();
 /// let d = run.diagnostics;
-/// // 100 s of swinging: the energy error stays small and bounded, the link stays unit.
+/// // 100 s of swinging: the energy error stays small and bounded at every step, the link
+/// // stays unit.
 /// assert!(d.energy.max_rel < 1e-3);
 /// assert!(d.constraints.norm < 1e-15);
 /// ```
@@ -104,17 +108,27 @@ pub struct Lgvi {
     pub h: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: u32,
+    /// Where the diagnostics measure the energy.
+    pub energy: EnergyCheck,
 }
 
 impl Lgvi {
-    /// The integrator with step `h` (validated when a run starts) and at most 50 Newton
-    /// iterations per step.
+    /// The integrator with step `h` (validated when a run starts), at most 50 Newton
+    /// iterations per step, measuring the energy at the two ends of a run
+    /// ([`EnergyCheck::Ends`]).
     #[must_use]
     pub const fn new(h: f64) -> Self {
         Self {
             h,
             max_iterations: 50,
+            energy: EnergyCheck::Ends,
         }
+    }
+
+    /// The same, measuring the energy where `energy` says.
+    #[must_use]
+    pub const fn with_energy(self, energy: EnergyCheck) -> Self {
+        Self { energy, ..self }
     }
 
     /// The same with another limit on Newton iterations per step.
@@ -167,13 +181,31 @@ fn normal_slots<const NQ: usize>(manifolds: &[Manifold]) -> [bool; NQ] {
     n
 }
 
-/// `(1 − cos φ, sin φ / φ)` from one `sin_cos` of `φ/2`, by series for small `φ` (their
-/// truncation error, `φ⁶/720` and `φ⁴/120`, is below round-off there).
+/// Below this rotation angle the chord coefficients and `β` are evaluated by their series
+/// instead of `sin_cos` (a step of a link rarely turns farther: `h |q̇|`).
+const SERIES_BELOW: f64 = 0.1;
+
+/// `(1 − cos φ, sin φ / φ)`: by their series below [`SERIES_BELOW`] (seven terms each; the first
+/// omitted ones, `φ¹⁶/16!` against `φ²/2` and `φ¹⁴/15!` against 1, are below 10⁻²² relative
+/// there), else from one `sin_cos` of `φ/2`.
 #[inline]
 fn chord_coefficients(phi: f64) -> (f64, f64) {
-    if phi < 1e-4 {
-        let p2 = phi * phi;
-        (0.5 * p2 * (1.0 - p2 / 12.0), 1.0 - p2 / 6.0)
+    if phi < SERIES_BELOW {
+        let x = phi * phi;
+        // 1 − cos φ = (φ²/2) Σ_k (−1)^k 2 φ^{2k} / (2k+2)!, sin φ / φ = Σ_k (−1)^k φ^{2k} / (2k+1)!.
+        let c = 1.0
+            - x / 12.0
+                * (1.0
+                    - x / 30.0
+                        * (1.0
+                            - x / 56.0 * (1.0 - x / 90.0 * (1.0 - x / 132.0 * (1.0 - x / 182.0)))));
+        let s = 1.0
+            - x / 6.0
+                * (1.0
+                    - x / 20.0
+                        * (1.0
+                            - x / 42.0 * (1.0 - x / 72.0 * (1.0 - x / 110.0 * (1.0 - x / 156.0)))));
+        (0.5 * x * c, s)
     } else {
         let (s, c) = (0.5 * phi).sin_cos();
         (2.0 * s * s, 2.0 * s * c / phi)
@@ -204,13 +236,16 @@ fn right_block_mul<const NQ: usize>(
 }
 
 /// `β(φ) = (φ cos φ − sin φ)/φ³`, the derivative of `sin φ / φ` divided by `φ`; by its series
-/// for small `φ` (truncation error `φ⁶/45360`, below round-off there), where the closed form
-/// cancels.
+/// below [`SERIES_BELOW`] (six terms, `Σ_k (−1)^k 2k φ^{2k−2} / (2k+1)!`; the first omitted
+/// one is below 10⁻²² relative there), where the closed form cancels.
 #[inline]
 fn chord_beta(phi: f64) -> f64 {
-    if phi < 1e-2 {
-        let p2 = phi * phi;
-        -1.0 / 3.0 + p2 / 30.0 - p2 * p2 / 840.0
+    if phi < SERIES_BELOW {
+        let x = phi * phi;
+        -1.0 / 3.0
+            * (1.0
+                - x / 10.0
+                    * (1.0 - x / 28.0 * (1.0 - x / 54.0 * (1.0 - x / 88.0 * (1.0 - x / 130.0)))))
     } else {
         let (s, c) = phi.sin_cos();
         (phi * c - s) / (phi * phi * phi)
@@ -231,23 +266,62 @@ fn tangential<const NQ: usize>(
     p
 }
 
-/// LU factorisation with partial pivoting of a small dense matrix (nalgebra's needs type-level
-/// dimensions that a generic `NQ` does not provide).
+/// The tangent slots of the frame coordinates: for each, its index and the offset and size of
+/// its link's block. Every matrix the step solves is the identity on the normal slots, with a
+/// zero right-hand side there, so only the `dof × dof` block of the tangent slots is factored.
+#[derive(Clone, Copy)]
+struct Slots<const NQ: usize> {
+    /// Index of each tangent slot (the first `dof` entries).
+    index: [usize; NQ],
+    /// `(offset, size)` of the link block of each tangent slot.
+    block: [(usize, usize); NQ],
+    /// Number of tangent slots (the dimension of the manifold).
+    dof: usize,
+}
+
+impl<const NQ: usize> Slots<NQ> {
+    fn new(manifolds: &[Manifold]) -> Self {
+        let mut me = Self {
+            index: [0; NQ],
+            block: [(0, 0); NQ],
+            dof: 0,
+        };
+        for (_, o, m) in offsets(manifolds) {
+            for k in 0..m.dim() {
+                me.index[me.dof] = o + k;
+                me.block[me.dof] = (o, m.ambient());
+                me.dof += 1;
+            }
+        }
+        me
+    }
+}
+
+/// LU factorisation with partial pivoting of the tangent block of a Newton matrix (nalgebra's
+/// needs type-level dimensions that a generic `NQ` does not provide).
 struct Lu<const NQ: usize> {
+    /// The factors, in the leading `dof × dof` block.
     a: SMatrix<f64, NQ, NQ>,
     perm: [usize; NQ],
 }
 
 impl<const NQ: usize> Lu<NQ> {
-    /// Factors `a`; `None` when a pivot vanishes or is not finite.
-    fn new(mut a: SMatrix<f64, NQ, NQ>) -> Option<Self> {
+    /// Factors the tangent block of `j`; `None` when a pivot vanishes or is not finite.
+    fn new(j: &SMatrix<f64, NQ, NQ>, slots: &Slots<NQ>) -> Option<Self> {
+        let n = slots.dof;
+        let mut a = SMatrix::<f64, NQ, NQ>::zeros();
+        for r in 0..n {
+            for c in 0..n {
+                a[(r, c)] = j[(slots.index[r], slots.index[c])];
+            }
+        }
         let mut perm = [0usize; NQ];
         for (i, p) in perm.iter_mut().enumerate() {
             *p = i;
         }
-        for k in 0..NQ {
+        for k in 0..n {
             let (mut piv, mut best) = (k, a[(k, k)].abs());
-            for i in k + 1..NQ {
+            for i in k + 1..n {
                 if a[(i, k)].abs() > best {
                     piv = i;
                     best = a[(i, k)].abs();
@@ -261,10 +335,10 @@ impl<const NQ: usize> Lu<NQ> {
                 perm.swap(piv, k);
             }
             let d = a[(k, k)];
-            for i in k + 1..NQ {
+            for i in k + 1..n {
                 let l = a[(i, k)] / d;
                 a[(i, k)] = l;
-                for j in k + 1..NQ {
+                for j in k + 1..n {
                     a[(i, j)] -= l * a[(k, j)];
                 }
             }
@@ -272,22 +346,70 @@ impl<const NQ: usize> Lu<NQ> {
         Some(Self { a, perm })
     }
 
-    /// Solves `A x = b`.
-    fn solve(&self, b: &SVector<f64, NQ>) -> SVector<f64, NQ> {
-        let mut x = SVector::<f64, NQ>::from_fn(|i, _| b[self.perm[i]]);
-        for i in 0..NQ {
+    /// Solves `J x = b` for a `b` that is zero on the normal slots (so is `x`).
+    fn solve(&self, b: &SVector<f64, NQ>, slots: &Slots<NQ>) -> SVector<f64, NQ> {
+        let n = slots.dof;
+        let mut x = SVector::<f64, NQ>::zeros();
+        for i in 0..n {
+            x[i] = b[slots.index[self.perm[i]]];
+        }
+        for i in 0..n {
             for j in 0..i {
                 x[i] -= self.a[(i, j)] * x[j];
             }
         }
-        for i in (0..NQ).rev() {
-            for j in i + 1..NQ {
+        for i in (0..n).rev() {
+            for j in i + 1..n {
                 x[i] -= self.a[(i, j)] * x[j];
             }
             x[i] /= self.a[(i, i)];
         }
-        x
+        let mut out = SVector::<f64, NQ>::zeros();
+        for i in 0..n {
+            out[slots.index[i]] = x[i];
+        }
+        out
     }
+}
+
+/// `F w` for the block-diagonal frame `F` (only the link blocks are read).
+#[inline]
+fn frame_mul<const NQ: usize>(
+    manifolds: &[Manifold],
+    f: &SMatrix<f64, NQ, NQ>,
+    w: &SVector<f64, NQ>,
+) -> SVector<f64, NQ> {
+    let mut out = SVector::<f64, NQ>::zeros();
+    for (_, o, m) in offsets(manifolds) {
+        let n = m.ambient();
+        for r in 0..n {
+            let mut acc = 0.0;
+            for c in 0..n {
+                acc += f[(o + r, o + c)] * w[o + c];
+            }
+            out[o + r] = acc;
+        }
+    }
+    out
+}
+
+/// `Fᵀ x` for the block-diagonal frame `F`, set to zero on the normal slots.
+#[inline]
+fn frame_tr_mul<const NQ: usize>(
+    slots: &Slots<NQ>,
+    f: &SMatrix<f64, NQ, NQ>,
+    x: &SVector<f64, NQ>,
+) -> SVector<f64, NQ> {
+    let mut out = SVector::<f64, NQ>::zeros();
+    for i in 0..slots.dof {
+        let (c, (o, n)) = (slots.index[i], slots.block[i]);
+        let mut acc = 0.0;
+        for k in 0..n {
+            acc += f[(o + k, c)] * x[o + k];
+        }
+        out[c] = acc;
+    }
+    out
 }
 
 /// One evaluation of the discrete Euler–Lagrange residual.
@@ -323,6 +445,7 @@ struct LgviStepper<'a, M, C, const NQ: usize> {
     control: &'a C,
     manifolds: &'static [Manifold],
     normal: [bool; NQ],
+    slots: Slots<NQ>,
     max_iterations: u32,
     /// Configuration (unit links).
     q: SVector<f64, NQ>,
@@ -343,7 +466,7 @@ where
     /// The tangent displacement `W` (ambient) for frame coordinates `w`, and the chord
     /// `q_{k+1} − q_k = −2 sin²(|w|/2) q_k + (sin|w|/|w|) W`, computed without cancellation.
     fn rotate(&self, w: &SVector<f64, NQ>) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
-        let disp = self.frame * w;
+        let disp = frame_mul(self.manifolds, &self.frame, w);
         let mut chord = SVector::<f64, NQ>::zeros();
         for (_, o, m) in offsets(self.manifolds) {
             let n = m.ambient();
@@ -381,12 +504,7 @@ where
         let f0 = self.model.generalized_force(&self.q, &v, &u) * (0.5 * h);
         let hg = grad_u0 * (0.5 * h);
         let full = self.p + hkp - mv - hg + f0;
-        let mut r = self.frame.tr_mul(&full);
-        for (s, &is_normal) in self.normal.iter().enumerate() {
-            if is_normal {
-                r[s] = 0.0;
-            }
-        }
+        let r = frame_tr_mul(&self.slots, &self.frame, &full);
         let scale = self.p.amax() + mv.amax() + hkp.amax() + hg.amax() + f0.amax();
         Ok(Eval {
             r,
@@ -536,21 +654,79 @@ where
         f: &SMatrix<f64, NQ, NQ>,
         p: &SVector<f64, NQ>,
     ) -> Result<SVector<f64, NQ>, IntegrateError> {
-        let mut a = f.tr_mul(&(self.model.mass_matrix(q) * f));
-        let mut b = f.tr_mul(p);
-        for (s, &is_normal) in self.normal.iter().enumerate() {
-            if is_normal {
-                a.row_mut(s).fill(0.0);
-                a.column_mut(s).fill(0.0);
-                a[(s, s)] = 1.0;
-                b[s] = 0.0;
+        // The tangent block A = Bᵀ M B of the frame's tangent columns B, and Bᵀ p, with the
+        // block structure of F; then a Cholesky factorisation of A.
+        let mass = self.model.mass_matrix(q);
+        let sl = &self.slots;
+        let n = sl.dof;
+        let mut mb = SMatrix::<f64, NQ, NQ>::zeros();
+        for c in 0..n {
+            let (col, (o, len)) = (sl.index[c], sl.block[c]);
+            for r in 0..NQ {
+                let mut acc = 0.0;
+                for k in 0..len {
+                    acc += mass[(r, o + k)] * f[(o + k, col)];
+                }
+                mb[(r, c)] = acc;
             }
         }
-        let chol = a
-            .cholesky()
-            .ok_or(IntegrateError::SingularMassMatrix { t })?;
-        let x = chol.solve(&b);
-        Ok(f * x)
+        let mut a = SMatrix::<f64, NQ, NQ>::zeros();
+        let mut x = SVector::<f64, NQ>::zeros();
+        for r in 0..n {
+            let (row, (o, len)) = (sl.index[r], sl.block[r]);
+            for c in 0..=r {
+                let mut acc = 0.0;
+                for k in 0..len {
+                    acc += f[(o + k, row)] * mb[(o + k, c)];
+                }
+                a[(r, c)] = acc;
+            }
+            let mut acc = 0.0;
+            for k in 0..len {
+                acc += f[(o + k, row)] * p[o + k];
+            }
+            x[r] = acc;
+        }
+        // A = L Lᵀ in the lower triangle, then L Lᵀ x = Bᵀ p.
+        for j in 0..n {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= a[(j, k)] * a[(j, k)];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(IntegrateError::SingularMassMatrix { t });
+            }
+            let l = d.sqrt();
+            a[(j, j)] = l;
+            for i in j + 1..n {
+                let mut acc = a[(i, j)];
+                for k in 0..j {
+                    acc -= a[(i, k)] * a[(j, k)];
+                }
+                a[(i, j)] = acc / l;
+            }
+        }
+        for i in 0..n {
+            for k in 0..i {
+                x[i] -= a[(i, k)] * x[k];
+            }
+            x[i] /= a[(i, i)];
+        }
+        for i in (0..n).rev() {
+            for k in i + 1..n {
+                x[i] -= a[(k, i)] * x[k];
+            }
+            x[i] /= a[(i, i)];
+        }
+        // q̇ = B x.
+        let mut qd = SVector::<f64, NQ>::zeros();
+        for c in 0..n {
+            let (col, (o, len)) = (sl.index[c], sl.block[c]);
+            for k in 0..len {
+                qd[o + k] += f[(o + k, col)] * x[c];
+            }
+        }
+        Ok(qd)
     }
 }
 
@@ -570,12 +746,11 @@ where
         // O(h³) of the solution).
         let u0 = input(self.control, t, &self.q, &self.qd)?;
         let qdd = self.model.forward_dynamics(&self.q, &self.qd, &u0);
-        let mut w = self.frame.tr_mul(&(self.qd * h + qdd * (0.5 * h * h)));
-        for (s, &is_normal) in self.normal.iter().enumerate() {
-            if is_normal {
-                w[s] = 0.0;
-            }
-        }
+        let mut w = frame_tr_mul(
+            &self.slots,
+            &self.frame,
+            &(self.qd * h + qdd * (0.5 * h * h)),
+        );
         let mut e = self.residual(t, h, &w, &grad_u0)?;
         tracker.diag.evaluations += 1;
         let mut iterations = 0u32;
@@ -596,17 +771,16 @@ where
             }
             if refresh || lu.is_none() {
                 let j = self.jacobian(h, &e);
-                lu = Lu::new(j);
+                lu = Lu::new(&j, &self.slots);
                 self.newton.jacobians += 1;
             }
-            let dw =
-                lu.as_ref()
-                    .map(|lu| lu.solve(&(-e.r)))
-                    .ok_or(IntegrateError::NewtonFailed {
-                        t,
-                        iterations,
-                        relative_residual: rel,
-                    })?;
+            let dw = lu.as_ref().map(|lu| lu.solve(&(-e.r), &self.slots)).ok_or(
+                IntegrateError::NewtonFailed {
+                    t,
+                    iterations,
+                    relative_residual: rel,
+                },
+            )?;
             w += dw;
             iterations += 1;
             let next = self.residual(t, h, &w, &grad_u0)?;
@@ -686,6 +860,7 @@ impl Lgvi {
             control,
             manifolds,
             normal: normal_slots(manifolds),
+            slots: Slots::new(manifolds),
             max_iterations: self.max_iterations,
             q,
             frame: frame(manifolds, &q),
@@ -693,7 +868,15 @@ impl Lgvi {
             qd,
             newton: NewtonStats::default(),
         };
-        let mut run = drive_fixed(model, &mut stepper, (t0, t_end), h, n, observer)?;
+        let mut run = drive_fixed(
+            model,
+            &mut stepper,
+            (t0, t_end),
+            h,
+            n,
+            self.energy,
+            observer,
+        )?;
         run.diagnostics.newton = Some(stepper.newton);
         Ok(run)
     }

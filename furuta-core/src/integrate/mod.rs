@@ -19,7 +19,9 @@
 //! run a number of steps ([`FixedStep::integrate_steps`]). The control input is a function
 //! `Fn(t, &q, &q̇) -> SVector<f64, NU>` (use [`zero_input`] for none); an observer
 //! `FnMut(t, &State)` sees the initial state and the state after every step (collect it for a
-//! trajectory). A run returns the final state and its [`Diagnostics`].
+//! trajectory). A run returns the final state and its [`Diagnostics`]: constraint errors of
+//! every state, and the energy error of the final state or, opted in per integrator with
+//! `with_energy(EnergyCheck::EveryStep)`, of every state ([`EnergyCheck`]).
 //!
 //! The integrators validate what comes from outside (the initial state's layout, the model's
 //! parameters, step sizes, tolerances, time spans, finiteness of the inputs returned by the
@@ -65,7 +67,7 @@ use core::fmt;
 
 use nalgebra::SVector;
 
-pub use diagnostics::{ConstraintErrors, Diagnostics, EnergyErrors, NewtonStats};
+pub use diagnostics::{ConstraintErrors, Diagnostics, EnergyCheck, EnergyErrors, NewtonStats};
 pub use dispatch::{Method, Plan, Span};
 pub use dopri::DormandPrince;
 pub use lgvi::Lgvi;
@@ -424,14 +426,16 @@ pub(crate) trait Stepper<const NQ: usize> {
     fn qd(&self) -> &SVector<f64, NQ>;
 }
 
-/// Runs `n` steps of `h` of a fixed-step method and tracks diagnostics; the last step ends at
-/// `t_end` exactly when given.
+/// Runs `n` steps of `h` of a fixed-step method and tracks diagnostics (the energy where
+/// `energy` says); the last step ends at `t_end` exactly when given.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn drive_fixed<M, S, O, const NQ: usize, const NU: usize>(
     model: &M,
     stepper: &mut S,
     (t0, t_end): (f64, Option<f64>),
     h: f64,
     n: usize,
+    energy: EnergyCheck,
     mut observer: O,
 ) -> Result<Run<NQ>, IntegrateError>
 where
@@ -440,7 +444,7 @@ where
     O: FnMut(f64, &State<NQ>),
 {
     let manifolds = M::MANIFOLDS;
-    let mut tracker = Tracker::new(model, stepper.q(), stepper.qd());
+    let mut tracker = Tracker::new(model, stepper.q(), stepper.qd(), energy);
     observer(
         t0,
         &State::new_unchecked(manifolds, *stepper.q(), *stepper.qd()),
@@ -460,6 +464,7 @@ where
         tracker.observe_measured(model, q, qd, errors);
         observer(t, &State::new_unchecked(manifolds, *q, *qd));
     }
+    tracker.finish(model, stepper.q(), stepper.qd());
     Ok(Run {
         t,
         state: State::new_unchecked(manifolds, *stepper.q(), *stepper.qd()),

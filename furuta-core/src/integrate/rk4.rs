@@ -2,7 +2,7 @@
 
 use nalgebra::SVector;
 
-use super::diagnostics::Tracker;
+use super::diagnostics::{EnergyCheck, Tracker};
 use super::{drive_fixed, input, IntegrateError, Run, Stepper};
 use crate::model::{Manifold, Model};
 use crate::state::{project_measured, LinkErrors, State};
@@ -43,13 +43,25 @@ use crate::state::{project_measured, LinkErrors, State};
 pub struct Rk4 {
     /// Step size.
     pub h: f64,
+    /// Where the diagnostics measure the energy.
+    pub energy: EnergyCheck,
 }
 
 impl Rk4 {
-    /// RK4 with step `h` (validated when a run starts).
+    /// RK4 with step `h` (validated when a run starts), measuring the energy at the two ends of
+    /// a run ([`EnergyCheck::Ends`]).
     #[must_use]
     pub const fn new(h: f64) -> Self {
-        Self { h }
+        Self {
+            h,
+            energy: EnergyCheck::Ends,
+        }
+    }
+
+    /// The same, measuring the energy where `energy` says.
+    #[must_use]
+    pub const fn with_energy(self, energy: EnergyCheck) -> Self {
+        Self { energy, ..self }
     }
 }
 
@@ -144,6 +156,14 @@ impl Rk4 {
             q: *initial.q(),
             qd: *initial.qd(),
         };
-        drive_fixed(model, &mut stepper, (t0, t_end), h, n, observer)
+        drive_fixed(
+            model,
+            &mut stepper,
+            (t0, t_end),
+            h,
+            n,
+            self.energy,
+            observer,
+        )
     }
 }

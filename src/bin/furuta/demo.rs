@@ -5,7 +5,7 @@ use std::io::{self, Write};
 
 use std::time::Instant;
 
-use furuta::integrate::{zero_input, FixedStep, Lgvi};
+use furuta::integrate::{zero_input, EnergyCheck, FixedStep, Lgvi};
 use furuta::models::Conventional;
 use furuta::nalgebra::Vector4;
 use furuta::state::State;
@@ -60,6 +60,7 @@ fn write_simulation(out: &mut impl Write) -> Result<(), Failure> {
         .map_err(|e| Failure::Failed(format!("the demo's initial state: {e}")))?;
     let start = Instant::now();
     let run = Lgvi::new(DEMO_STEP)
+        .with_energy(EnergyCheck::EveryStep)
         .integrate_steps(&model, &s0, 0.0, DEMO_STEPS, zero_input, |_, _| {})
         .map_err(|e| Failure::Failed(format!("the demo's simulation: {e}")))?;
     let secs = start.elapsed().as_secs_f64().max(1e-9);

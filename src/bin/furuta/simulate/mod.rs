@@ -13,7 +13,7 @@ use std::cell::{Cell, RefCell};
 use std::io::{self, Write};
 use std::time::Instant;
 
-use furuta::integrate::{Plan, Run};
+use furuta::integrate::{EnergyCheck, Plan, Run};
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::state::State;
@@ -75,6 +75,8 @@ impl Schedule {
             dt: self.dt,
             span: self.span,
             tol: self.tol,
+            // The summary reports the largest energy error along the trajectory.
+            energy: EnergyCheck::EveryStep,
         };
         plan.integrate(model, s0, control, observer)
     }
