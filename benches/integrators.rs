@@ -366,6 +366,93 @@ fn lgvi_breakdown(r: &[Record]) {
     }
 }
 
+/// Median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Same-run ratios that do not depend on the load changing between two criterion
+/// measurements: `ROUNDS` rounds, each timing in turn 4000 `forward_dynamics` calls and 1000
+/// steps of RK4 (energy at the ends and at every step) and of the LGVI (energy at the ends);
+/// medians of the per-round ratios.
+fn interleaved<M, const NQ: usize>(model: &M, s0: &State<NQ>)
+where
+    M: Model<NQ, 1, Scalar = f64>,
+{
+    const ROUNDS: usize = 40;
+    let u = SVector::<f64, 1>::zeros();
+    let (q, qd) = (*s0.q(), *s0.qd());
+    let each = EnergyCheck::EveryStep;
+    let time = |f: &mut dyn FnMut()| {
+        let start = Instant::now();
+        f();
+        start.elapsed().as_nanos() as f64
+    };
+    let (mut fd, mut rk, mut rk_each, mut lg) = (vec![], vec![], vec![], vec![]);
+    let (mut r_rk, mut r_rk_each, mut r_lg) = (vec![], vec![], vec![]);
+    for _ in 0..ROUNDS {
+        let f = time(&mut || {
+            for _ in 0..4 * STEPS {
+                black_box(model.forward_dynamics(black_box(&q), black_box(&qd), black_box(&u)));
+            }
+        }) / (4 * STEPS) as f64;
+        let steps = |i: &dyn Fn() -> f64| i() / STEPS as f64;
+        let a = steps(&|| {
+            time(&mut || {
+                black_box(
+                    Rk4::new(H)
+                        .integrate_steps(model, black_box(s0), 0.0, STEPS, zero_input, |_, _| {})
+                        .unwrap(),
+                );
+            })
+        });
+        let b = steps(&|| {
+            time(&mut || {
+                black_box(
+                    Rk4::new(H)
+                        .with_energy(each)
+                        .integrate_steps(model, black_box(s0), 0.0, STEPS, zero_input, |_, _| {})
+                        .unwrap(),
+                );
+            })
+        });
+        let c = steps(&|| {
+            time(&mut || {
+                black_box(
+                    Lgvi::new(H)
+                        .integrate_steps(model, black_box(s0), 0.0, STEPS, zero_input, |_, _| {})
+                        .unwrap(),
+                );
+            })
+        });
+        fd.push(f);
+        rk.push(a);
+        rk_each.push(b);
+        lg.push(c);
+        r_rk.push(a / (4.0 * f));
+        r_rk_each.push(b / (4.0 * f));
+        r_lg.push(c / f);
+    }
+    println!(
+        "{:<14} interleaved ({ROUNDS} rounds, medians): forward_dynamics {:.1} ns; rk4 {:.1} ns/step = {:.2} × its 4 evaluations; \
+         rk4 with energy at every step {:.1} ns/step = {:.2} ×; lgvi {:.1} ns/step = {:.1} × one forward_dynamics",
+        M::NAME,
+        median(&mut fd),
+        median(&mut rk),
+        median(&mut r_rk),
+        median(&mut rk_each),
+        median(&mut r_rk_each),
+        median(&mut lg),
+        median(&mut r_lg),
+    );
+}
+
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     bench_model(
@@ -385,4 +472,17 @@ fn main() {
     );
     c.final_summary();
     print_table();
+    println!();
+    interleaved(
+        &Conventional::default(),
+        &state_2dof(&Conventional::default()),
+    );
+    interleaved(
+        &Modified2Dof::default(),
+        &state_2dof(&Modified2Dof::default()),
+    );
+    interleaved(
+        &Modified3Dof::default(),
+        &state_3dof(&Modified3Dof::default()),
+    );
 }

@@ -143,6 +143,7 @@ impl Lgvi {
 
 /// Orthonormal frame of the ambient space adapted to `q`, block-diagonal by link: for each link
 /// its tangent basis first (one vector on S¹, two on S²), then `q_i` itself (the normal slot).
+#[inline(always)]
 fn frame<const NQ: usize>(manifolds: &[Manifold], q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
     let mut f = SMatrix::<f64, NQ, NQ>::zeros();
     for (_, o, m) in offsets(manifolds) {
@@ -173,10 +174,13 @@ fn frame<const NQ: usize>(manifolds: &[Manifold], q: &SVector<f64, NQ>) -> SMatr
 }
 
 /// `true` at the normal slot of every link.
-fn normal_slots<const NQ: usize>(manifolds: &[Manifold]) -> [bool; NQ] {
+const fn normal_slots<const NQ: usize>(manifolds: &[Manifold]) -> [bool; NQ] {
     let mut n = [false; NQ];
-    for (_, o, m) in offsets(manifolds) {
-        n[o + m.ambient() - 1] = true;
+    let (mut i, mut o) = (0, 0);
+    while i < manifolds.len() {
+        o += manifolds[i].ambient();
+        n[o - 1] = true;
+        i += 1;
     }
     n
 }
@@ -214,6 +218,7 @@ fn chord_coefficients(phi: f64) -> (f64, f64) {
 
 /// `a b` for a block-diagonal `b` (one block per link; the entries outside the blocks are not
 /// read).
+#[inline(always)]
 fn right_block_mul<const NQ: usize>(
     manifolds: &[Manifold],
     a: &SMatrix<f64, NQ, NQ>,
@@ -253,6 +258,7 @@ fn chord_beta(phi: f64) -> f64 {
 }
 
 /// Removes the normal component of every link of `p` at `q` (unit links).
+#[inline(always)]
 fn tangential<const NQ: usize>(
     manifolds: &[Manifold],
     q: &SVector<f64, NQ>,
@@ -280,18 +286,24 @@ struct Slots<const NQ: usize> {
 }
 
 impl<const NQ: usize> Slots<NQ> {
-    fn new(manifolds: &[Manifold]) -> Self {
+    const fn new(manifolds: &[Manifold]) -> Self {
         let mut me = Self {
             index: [0; NQ],
             block: [(0, 0); NQ],
             dof: 0,
         };
-        for (_, o, m) in offsets(manifolds) {
-            for k in 0..m.dim() {
+        let (mut i, mut o) = (0, 0);
+        while i < manifolds.len() {
+            let m = manifolds[i];
+            let mut k = 0;
+            while k < m.dim() {
                 me.index[me.dof] = o + k;
                 me.block[me.dof] = (o, m.ambient());
                 me.dof += 1;
+                k += 1;
             }
+            o += m.ambient();
+            i += 1;
         }
         me
     }
@@ -307,6 +319,7 @@ struct Lu<const NQ: usize> {
 
 impl<const NQ: usize> Lu<NQ> {
     /// Factors the tangent block of `j`; `None` when a pivot vanishes or is not finite.
+    #[inline(always)]
     fn new(j: &SMatrix<f64, NQ, NQ>, slots: &Slots<NQ>) -> Option<Self> {
         let n = slots.dof;
         let mut a = SMatrix::<f64, NQ, NQ>::zeros();
@@ -347,6 +360,7 @@ impl<const NQ: usize> Lu<NQ> {
     }
 
     /// Solves `J x = b` for a `b` that is zero on the normal slots (so is `x`).
+    #[inline(always)]
     fn solve(&self, b: &SVector<f64, NQ>, slots: &Slots<NQ>) -> SVector<f64, NQ> {
         let n = slots.dof;
         let mut x = SVector::<f64, NQ>::zeros();
@@ -373,7 +387,7 @@ impl<const NQ: usize> Lu<NQ> {
 }
 
 /// `F w` for the block-diagonal frame `F` (only the link blocks are read).
-#[inline]
+#[inline(always)]
 fn frame_mul<const NQ: usize>(
     manifolds: &[Manifold],
     f: &SMatrix<f64, NQ, NQ>,
@@ -394,7 +408,7 @@ fn frame_mul<const NQ: usize>(
 }
 
 /// `Fᵀ x` for the block-diagonal frame `F`, set to zero on the normal slots.
-#[inline]
+#[inline(always)]
 fn frame_tr_mul<const NQ: usize>(
     slots: &Slots<NQ>,
     f: &SMatrix<f64, NQ, NQ>,
@@ -443,9 +457,6 @@ struct Eval<const NQ: usize, const NU: usize> {
 struct LgviStepper<'a, M, C, const NQ: usize> {
     model: &'a M,
     control: &'a C,
-    manifolds: &'static [Manifold],
-    normal: [bool; NQ],
-    slots: Slots<NQ>,
     max_iterations: u32,
     /// Configuration (unit links).
     q: SVector<f64, NQ>,
@@ -463,12 +474,18 @@ where
     M: Model<NQ, NU, Scalar = f64>,
     C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
 {
+    /// The tangent slots of the model's layout (a constant, so the loops over links unroll).
+    const SLOTS: Slots<NQ> = Slots::new(M::MANIFOLDS);
+    /// The normal slots of the model's layout.
+    const NORMAL: [bool; NQ] = normal_slots(M::MANIFOLDS);
+
     /// The tangent displacement `W` (ambient) for frame coordinates `w`, and the chord
     /// `q_{k+1} − q_k = −2 sin²(|w|/2) q_k + (sin|w|/|w|) W`, computed without cancellation.
+    #[inline(always)]
     fn rotate(&self, w: &SVector<f64, NQ>) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
-        let disp = frame_mul(self.manifolds, &self.frame, w);
+        let disp = frame_mul(M::MANIFOLDS, &self.frame, w);
         let mut chord = SVector::<f64, NQ>::zeros();
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             let (one_minus_cos, sinc) = chord_coefficients(disp.rows(o, n).norm());
             let mut l = chord.rows_mut(o, n);
@@ -478,6 +495,7 @@ where
         (disp, chord)
     }
 
+    #[inline]
     fn residual(
         &self,
         t: f64,
@@ -490,7 +508,7 @@ where
         let v = chord / h;
         let mut qt = self.q + chord * 0.5;
         let mut inv_c = SVector::<f64, NQ>::zeros();
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             let c = qt.rows(o, n).norm();
             qt.rows_mut(o, n).unscale_mut(c);
@@ -499,12 +517,12 @@ where
         let m = self.model.mass_matrix(&qt);
         let mv = m * v;
         let k = self.model.kinetic_gradient(&qt, &v);
-        let hkp = tangential(self.manifolds, &qt, k).component_mul(&inv_c) * (0.5 * h);
+        let hkp = tangential(M::MANIFOLDS, &qt, k).component_mul(&inv_c) * (0.5 * h);
         let u = input(self.control, t + 0.5 * h, &qt, &v)?;
         let f0 = self.model.generalized_force(&self.q, &v, &u) * (0.5 * h);
         let hg = grad_u0 * (0.5 * h);
         let full = self.p + hkp - mv - hg + f0;
-        let r = frame_tr_mul(&self.slots, &self.frame, &full);
+        let r = frame_tr_mul(&Self::SLOTS, &self.frame, &full);
         let scale = self.p.amax() + mv.amax() + hkp.amax() + hg.amax() + f0.amax();
         Ok(Eval {
             r,
@@ -535,6 +553,7 @@ where
     /// generated `momentum_jacobian` and `kinetic_gradient_jacobians`, then the product rule
     /// through `(h/2) P̃ K / c`. All of these are evaluated along a curve in `TQ` (`q̃` unit, `v`
     /// tangent at it for every `w`), where the derivatives of the emitted extensions are exact.
+    #[inline]
     fn jacobian(&self, h: f64, e: &Eval<NQ, NU>) -> SMatrix<f64, NQ, NQ> {
         // Every factor but the mass-matrix and kinetic-gradient derivatives is block-diagonal
         // by link, so the Jacobian is assembled as Fᵀ T X with X = (∂chord/∂W) F and
@@ -544,7 +563,7 @@ where
         // ∂q̃ = D X, ∂c_i = q̃_iᵀ X_i / 2.
         let mut x = SMatrix::<f64, NQ, NQ>::zeros();
         let mut d = SMatrix::<f64, NQ, NQ>::zeros();
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             let wi = e.disp.rows(o, n);
             let phi = wi.norm();
@@ -570,19 +589,16 @@ where
                         }
                         acc += dcw * self.frame[(o + k, o + c)];
                     }
-                    x[(o + r, o + c)] = if self.normal[o + c] { 0.0 } else { acc };
+                    x[(o + r, o + c)] = if Self::NORMAL[o + c] { 0.0 } else { acc };
                 }
             }
         }
         // ∂(M v)/∂chord = (∂(M q̇)/∂q) D + M / h, ∂K/∂chord = (∂K/∂q) D + (∂K/∂q̇) / h.
         let ih = 1.0 / h;
-        let g_mv = right_block_mul(
-            self.manifolds,
-            &self.model.momentum_jacobian(&e.qt, &e.v),
-            &d,
-        ) + e.m * ih;
+        let g_mv = right_block_mul(M::MANIFOLDS, &self.model.momentum_jacobian(&e.qt, &e.v), &d)
+            + e.m * ih;
         let (kq, kv) = self.model.kinetic_gradient_jacobians(&e.qt, &e.v);
-        let g_k = right_block_mul(self.manifolds, &kq, &d) + kv * ih;
+        let g_k = right_block_mul(M::MANIFOLDS, &kq, &d) + kv * ih;
         // ∂((h/2) P̃ K / c)/∂chord per link, from d(P̃ k) = P̃ dk − dq̃ (q̃ᵀ k) − q̃ (kᵀ dq̃) and
         // d(1/c) = −dc / c²: rows (h/2)/c [P̃ G_k] on every column, plus, in the link's own
         // columns, (h/2)/c [−(q̃ᵀk) D − q̃ (kᵀ D) − (P̃ k) q̃ᵀ / (2c)].
@@ -592,7 +608,7 @@ where
             .model
             .generalized_force_velocity_jacobian(&self.q, &e.v, &e.u);
         let mut t = fv * 0.5 - g_mv;
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             let qt = e.qt.rows(o, n);
             let ki = e.k.rows(o, n);
@@ -622,9 +638,9 @@ where
             }
         }
         // J = Fᵀ T X; identity on the normal slots.
-        let tx = right_block_mul(self.manifolds, &t, &x);
+        let tx = right_block_mul(M::MANIFOLDS, &t, &x);
         let mut j = SMatrix::<f64, NQ, NQ>::zeros();
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             for r in 0..n {
                 for c in 0..NQ {
@@ -636,7 +652,7 @@ where
                 }
             }
         }
-        for (s, &is_normal) in self.normal.iter().enumerate() {
+        for (s, &is_normal) in Self::NORMAL.iter().enumerate() {
             if is_normal {
                 j.row_mut(s).fill(0.0);
                 j[(s, s)] = 1.0;
@@ -647,6 +663,7 @@ where
 
     /// Inverse Legendre transform at `q` with frame `f`: the tangent `q̇` with
     /// `(I − q qᵀ) M(q) q̇ = p`.
+    #[inline]
     fn velocity(
         &self,
         t: f64,
@@ -657,7 +674,7 @@ where
         // The tangent block A = Bᵀ M B of the frame's tangent columns B, and Bᵀ p, with the
         // block structure of F; then a Cholesky factorisation of A.
         let mass = self.model.mass_matrix(q);
-        let sl = &self.slots;
+        let sl = &Self::SLOTS;
         let n = sl.dof;
         let mut mb = SMatrix::<f64, NQ, NQ>::zeros();
         for c in 0..n {
@@ -747,7 +764,7 @@ where
         let u0 = input(self.control, t, &self.q, &self.qd)?;
         let qdd = self.model.forward_dynamics(&self.q, &self.qd, &u0);
         let mut w = frame_tr_mul(
-            &self.slots,
+            &Self::SLOTS,
             &self.frame,
             &(self.qd * h + qdd * (0.5 * h * h)),
         );
@@ -771,16 +788,17 @@ where
             }
             if refresh || lu.is_none() {
                 let j = self.jacobian(h, &e);
-                lu = Lu::new(&j, &self.slots);
+                lu = Lu::new(&j, &Self::SLOTS);
                 self.newton.jacobians += 1;
             }
-            let dw = lu.as_ref().map(|lu| lu.solve(&(-e.r), &self.slots)).ok_or(
-                IntegrateError::NewtonFailed {
+            let dw = lu
+                .as_ref()
+                .map(|lu| lu.solve(&(-e.r), &Self::SLOTS))
+                .ok_or(IntegrateError::NewtonFailed {
                     t,
                     iterations,
                     relative_residual: rel,
-                },
-            )?;
+                })?;
             w += dw;
             iterations += 1;
             let next = self.residual(t, h, &w, &grad_u0)?;
@@ -801,7 +819,7 @@ where
         // The new configuration, renormalised to remove the rotation's round-off.
         let mut q1 = e.q1;
         let mut worst = 0.0f64;
-        for (_, o, m) in offsets(self.manifolds) {
+        for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();
             let norm = q1.rows(o, n).norm();
             worst = worst.max((norm - 1.0).abs());
@@ -809,10 +827,10 @@ where
         }
         let f1 = self.model.generalized_force(&q1, &e.v, &e.u) * (0.5 * h);
         let hg1 = self.model.potential_gradient(&q1) * (0.5 * h);
-        let p1 = tangential(self.manifolds, &q1, e.hkp + e.mv - hg1 + f1);
-        let frame1 = frame(self.manifolds, &q1);
+        let p1 = tangential(M::MANIFOLDS, &q1, e.hkp + e.mv - hg1 + f1);
+        let frame1 = frame(M::MANIFOLDS, &q1);
         let qd1 = self.velocity(t + h, &q1, &frame1, &p1)?;
-        let errors = measure(self.manifolds, &q1, &qd1);
+        let errors = measure(M::MANIFOLDS, &q1, &qd1);
         tracker.unprojected(worst, errors.tangency);
 
         self.q = q1;
@@ -858,9 +876,6 @@ impl Lgvi {
         let mut stepper = LgviStepper {
             model,
             control,
-            manifolds,
-            normal: normal_slots(manifolds),
-            slots: Slots::new(manifolds),
             max_iterations: self.max_iterations,
             q,
             frame: frame(manifolds, &q),
