@@ -3,7 +3,8 @@
 //! `cargo bench --bench batch` evaluates, for each shipped model, the forward dynamics, the
 //! energy and the forward dynamics with its Jacobians of `STATES` random tangent states three
 //! ways in every round: a loop of scalar calls, `furuta::batch` on the detected path, and
-//! `furuta::batch` on each other path this CPU has. Each round times every contender once, in
+//! `furuta::batch` on each other path this CPU has (the forward dynamics also through the
+//! prepared form, `model.prepare()`, scalar and batched). Each round times every contender once, in
 //! turn; the table gives the median over rounds of ns per state and the median over rounds of
 //! the per-round ratio to the scalar loop. `cargo bench --bench batch -- ROUNDS` sets the number
 //! of rounds (default 200).
@@ -94,8 +95,13 @@ fn race(title: &str, rounds: usize, contenders: &mut [(&str, &mut dyn FnMut())])
     }
 }
 
-fn model<M: BatchModel<NQ, NU> + Default, const NQ: usize, const NU: usize>(rounds: usize) {
+fn model<M, P, const NQ: usize, const NU: usize>(rounds: usize, prepare: fn(&M) -> P)
+where
+    M: BatchModel<NQ, NU> + Default,
+    P: BatchModel<NQ, NU>,
+{
     let p = M::default();
+    let pp = prepare(&p);
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (q, qd, u): (Vec<_>, Vec<_>, Vec<_>) = {
         let mut a = (Vec::new(), Vec::new(), Vec::new());
@@ -115,12 +121,24 @@ fn model<M: BatchModel<NQ, NU> + Default, const NQ: usize, const NU: usize>(roun
         .iter()
         .map(|_| std::cell::RefCell::new(out.clone()))
         .collect();
+    // The prepared form (`model.prepare()`), scalar and on the detected path.
+    let mut pout = out.clone();
+    let mut pbatch = out.clone();
     {
         let mut scalar = || {
             for i in 0..STATES {
                 out[i] = black_box(&p).forward_dynamics(&q[i], &qd[i], &u[i]);
             }
             black_box(&out);
+        };
+        let mut prepared_scalar = || {
+            for i in 0..STATES {
+                pout[i] = black_box(&pp).forward_dynamics(&q[i], &qd[i], &u[i]);
+            }
+            black_box(&pout);
+        };
+        let mut prepared_batch = || {
+            batch::forward_dynamics(black_box(&pp), &q, &qd, &u, &mut pbatch).unwrap();
         };
         let mut fs: Vec<Box<dyn FnMut()>> = paths
             .iter()
@@ -137,11 +155,18 @@ fn model<M: BatchModel<NQ, NU> + Default, const NQ: usize, const NU: usize>(roun
         for (path, f) in paths.iter().zip(fs.iter_mut()) {
             cs.push((path.name(), f.as_mut()));
         }
+        let detected = format!("prepared, {}", Path::detect().name());
+        cs.push(("prepared, scalar", &mut prepared_scalar));
+        cs.push((detected.as_str(), &mut prepared_batch));
         race(&format!("{name} forward_dynamics"), rounds, &mut cs);
     }
     for o in &outs {
         assert_eq!(*o.borrow(), out, "batch and scalar forward dynamics differ");
     }
+    assert_eq!(
+        pbatch, pout,
+        "prepared batch and scalar forward dynamics differ"
+    );
 
     let mut e = vec![0.0; STATES];
     let es: Vec<std::cell::RefCell<Vec<f64>>> = paths
@@ -234,8 +259,8 @@ fn main() {
     println!();
     println!("| model, method | contender | ns per state | ratio to scalar |");
     println!("|---|---|---:|---:|");
-    model::<Conventional, 4, 1>(rounds);
-    model::<Modified2Dof, 4, 1>(rounds);
-    model::<Modified3Dof, 5, 1>(rounds);
-    model::<Lab, 4, 1>(rounds);
+    model::<Conventional, _, 4, 1>(rounds, Conventional::prepare);
+    model::<Modified2Dof, _, 4, 1>(rounds, Modified2Dof::prepare);
+    model::<Modified3Dof, _, 5, 1>(rounds, Modified3Dof::prepare);
+    model::<Lab, _, 4, 1>(rounds, Lab::prepare);
 }

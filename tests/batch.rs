@@ -228,3 +228,66 @@ fn lane_methods_of_the_model_run_on_simba_types() {
         assert!(close(&got, &want));
     }
 }
+
+/// The prepared form in a batch: equal to the prepared model's scalar calls (the same
+/// operations; they differ from the plain model's by round-off) on every path, remainders
+/// included, and a solution of the plain model's equations.
+fn check_prepared<M, P, const NQ: usize, const NU: usize>(prepare: fn(&M) -> P, seed: u64)
+where
+    M: BatchModel<NQ, NU> + Default,
+    P: BatchModel<NQ, NU>,
+{
+    let m = M::default();
+    let p = prepare(&m);
+    let mut rng = Rng::new(seed);
+    let paths: Vec<Path> = Path::ALL.into_iter().filter(|p| p.is_supported()).collect();
+    for n in LENGTHS {
+        let (q, qd, u) = states::<M, NQ, NU>(&mut rng, n);
+        for &path in &paths {
+            let what = format!("{} prepared on {}, {n} states", M::NAME, path.name());
+            let mut qdd = vec![SVector::repeat(f64::NAN); n];
+            batch::forward_dynamics_on(path, &p, &q, &qd, &u, &mut qdd).unwrap();
+            for i in 0..n {
+                let want = p.forward_dynamics(&q[i], &qd[i], &u[i]);
+                assert!(close(&qdd[i], &want), "{what}: q̈[{i}] {qdd:?} vs {want:?}");
+                let plain = m.forward_dynamics(&q[i], &qd[i], &u[i]);
+                assert!(
+                    (qdd[i] - plain).amax() <= 1e-12 * plain.amax().max(1.0),
+                    "{what}: prepared vs plain q̈[{i}]"
+                );
+                let r = m.residual(&q[i], &qd[i], &qdd[i], &u[i]);
+                assert!(
+                    r.amax() < 1e-10 * (1.0 + qdd[i].amax()),
+                    "{what}: residual {r}"
+                );
+            }
+            let mut e = vec![f64::NAN; n];
+            batch::energy_on(path, &p, &q, &qd, &mut e).unwrap();
+            for i in 0..n {
+                let want = m.energy(&q[i], &qd[i]);
+                assert!(
+                    (e[i] - want).abs() <= 1e-14 * (1.0 + want.abs()),
+                    "{what}: E[{i}]"
+                );
+            }
+        }
+    }
+    let mut short = vec![SVector::zeros(); 2];
+    let (q, qd, u) = states::<M, NQ, NU>(&mut rng, 3);
+    assert!(matches!(
+        batch::forward_dynamics(&p, &q, &qd, &u, &mut short),
+        Err(BatchError::LengthMismatch {
+            argument: "out",
+            expected: 3,
+            found: 2
+        })
+    ));
+}
+
+#[test]
+fn prepared_batches_equal_prepared_scalar_calls() {
+    check_prepared::<Conventional, _, 4, 1>(Conventional::prepare, 7);
+    check_prepared::<Modified2Dof, _, 4, 1>(Modified2Dof::prepare, 8);
+    check_prepared::<Modified3Dof, _, 5, 1>(Modified3Dof::prepare, 9);
+    check_prepared::<Lab, _, 4, 1>(Lab::prepare, 10);
+}

@@ -46,48 +46,6 @@ fn with_runtime_path(tokens: TokenStream, from: &TokenStream, to: &TokenStream) 
     out
 }
 
-/// The methods the batch functions of `furuta_core::batch` run on lanes.
-const BATCH_METHODS: [&str; 4] = [
-    "kinetic_energy",
-    "potential_energy",
-    "forward_dynamics",
-    "forward_dynamics_jacobians",
-];
-
-/// Above this many operations a batch method keeps a plain `#[inline]`: forcing such a body
-/// into every call site costs more build time than the batch path gains.
-const FORCE_INLINE_OPS: u32 = 2000;
-
-/// A method's tokens with its first `#[inline]` made `#[inline(always)]`.
-///
-/// The batch functions run a generated method inside functions compiled for AVX2 or AVX-512
-/// (`#[target_feature]`); the method's own code only gets those instructions when it is inlined
-/// there, which LLVM's cost model does not promise for a body of hundreds of lane operations.
-fn force_inline(tokens: &TokenStream) -> TokenStream {
-    use proc_macro2::{Delimiter, Group, TokenTree};
-    let mut out = Vec::new();
-    let mut done = false;
-    let mut it = tokens.clone().into_iter().peekable();
-    while let Some(t) = it.next() {
-        let is_inline =
-            |g: &Group| g.delimiter() == Delimiter::Bracket && g.stream().to_string() == "inline";
-        match (&t, it.peek()) {
-            (TokenTree::Punct(p), Some(TokenTree::Group(g)))
-                if !done && p.as_char() == '#' && is_inline(g) =>
-            {
-                let mut ng = Group::new(Delimiter::Bracket, quote!(inline(always)));
-                ng.set_span(g.span());
-                out.push(t.clone());
-                out.push(TokenTree::Group(ng));
-                it.next();
-                done = true;
-            }
-            _ => out.push(t),
-        }
-    }
-    out.into_iter().collect()
-}
-
 /// Above this many bytes of unformatted source, `GENERATED_RUST` holds the source as the
 /// tokens print it instead of pretty-printing it: formatting the straight-line bodies of long chains
 /// (2.7 MB for ten S² links) is a large part of the expansion. The shipped models stay far below.
@@ -212,15 +170,8 @@ pub fn emit(
 /// The generated methods, `energy` and `lagrangian`: the source shown as `GENERATED_RUST`.
 fn inherent(sh: &Common, methods: &[rust::Method]) -> TokenStream {
     let (name, na, nq, krate) = (&sh.m.name, &sh.na, sh.nq, sh.krate);
-    // The batch functions run these inside `#[target_feature]` functions: see [`force_inline`].
-    let ms = methods.iter().map(|x| {
-        let total = x.ops.add + x.ops.mul + x.ops.div + x.ops.sqrt;
-        if BATCH_METHODS.contains(&x.name.as_str()) && total <= FORCE_INLINE_OPS {
-            force_inline(&x.tokens)
-        } else {
-            x.tokens.clone()
-        }
-    });
+    // The batch methods carry `#[inline(always)]` from their emission (`methods::inline_attr`).
+    let ms = methods.iter().map(|x| &x.tokens);
     quote! {
         #[allow(non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
         impl<Scalar: #krate::batch::LaneField> #name<Scalar> {

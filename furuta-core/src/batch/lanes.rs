@@ -83,8 +83,27 @@ pub trait Lanes: LaneField {
     /// The inverse of [`pack`](Self::pack): lane `k` of `x` written to `out[k]`.
     #[inline(always)]
     fn unpack<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
+        Self::unpack_by(x, out, |v| &mut v.data.0[0]);
+    }
+
+    /// Lane `k` of `x` written to `row(&mut out[k])`, for every lane: the transposition of
+    /// [`unpack`](Self::unpack) into a part of each output (a column of a matrix, say).
+    ///
+    /// ```
+    /// use furuta_core::batch::{F64x4, Lanes};
+    /// let x = [F64x4([1.0, 2.0, 3.0, 4.0]), F64x4([5.0, 6.0, 7.0, 8.0])];
+    /// let mut out = [[0.0; 3]; 4];
+    /// F64x4::unpack_by(&x, &mut out, |o| (&mut o[1..]).try_into().unwrap());
+    /// assert_eq!(out[2], [0.0, 3.0, 7.0]);
+    /// ```
+    #[inline(always)]
+    fn unpack_by<T, const N: usize>(
+        x: &[Self; N],
+        out: &mut [T],
+        mut row: impl FnMut(&mut T) -> &mut [f64; N],
+    ) {
         for (k, o) in out[..Self::LANES].iter_mut().enumerate() {
-            for (o, x) in o.iter_mut().zip(x) {
+            for (o, x) in row(o).iter_mut().zip(x) {
                 *o = x.lane(k);
             }
         }

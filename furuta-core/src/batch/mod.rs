@@ -43,7 +43,7 @@ mod x86;
 
 use core::fmt;
 
-use nalgebra::{ArrayStorage, SMatrix, SVector};
+use nalgebra::{ArrayStorage, SVector};
 
 pub use lanes::{F64x4, F64x8, LaneField, Lanes};
 
@@ -284,20 +284,6 @@ fn pack<L: Lanes, const N: usize>(xs: &[SVector<f64, N>], base: usize) -> SVecto
     SVector::from_data(ArrayStorage([L::pack(&xs[base..base + L::LANES])]))
 }
 
-/// Writes lane `k` of a matrix of lanes into `out`.
-#[inline(always)]
-fn unpack<L: Lanes, const R: usize, const C: usize>(
-    x: &SMatrix<L, R, C>,
-    k: usize,
-    out: &mut SMatrix<f64, R, C>,
-) {
-    for (o, v) in out.data.0.iter_mut().zip(&x.data.0) {
-        for (o, v) in o.iter_mut().zip(v) {
-            *o = v.lane(k);
-        }
-    }
-}
-
 struct ForwardDynamics<'a, M, const NQ: usize, const NU: usize> {
     model: &'a M,
     q: &'a [SVector<f64, NQ>],
@@ -423,11 +409,13 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
                 &pack(self.u, base),
             );
             let out = &mut self.out[base..base + L::LANES];
-            for (k, o) in out.iter_mut().enumerate() {
-                unpack(&j.qdd, k, &mut o.qdd);
-                unpack(&j.q, k, &mut o.q);
-                unpack(&j.qd, k, &mut o.qd);
-                unpack(&j.u, k, &mut o.u);
+            L::unpack_by(&j.qdd.data.0[0], out, |o| &mut o.qdd.data.0[0]);
+            for c in 0..NQ {
+                L::unpack_by(&j.q.data.0[c], out, |o| &mut o.q.data.0[c]);
+                L::unpack_by(&j.qd.data.0[c], out, |o| &mut o.qd.data.0[c]);
+            }
+            for c in 0..NU {
+                L::unpack_by(&j.u.data.0[c], out, |o| &mut o.u.data.0[c]);
             }
         }
         for i in full..n {

@@ -6,10 +6,13 @@
 //! `is_x86_feature_detected!`; there the intrinsics inline into single instructions.
 
 use core::arch::x86_64::{
-    __m256d, __m512d, __m512i, _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd,
-    _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_xor_pd, _mm512_add_pd, _mm512_div_pd,
-    _mm512_loadu_pd, _mm512_loadu_si512, _mm512_mask_blend_pd, _mm512_mul_pd,
-    _mm512_permutex2var_pd, _mm512_set1_pd, _mm512_storeu_pd, _mm512_sub_pd,
+    __m256d, __m512d, __m512i, _mm256_add_pd, _mm256_castpd128_pd256, _mm256_castpd256_pd128,
+    _mm256_div_pd, _mm256_extractf128_pd, _mm256_insertf128_pd, _mm256_loadu_pd, _mm256_mul_pd,
+    _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm256_storeu_pd, _mm256_sub_pd,
+    _mm256_unpackhi_pd, _mm256_unpacklo_pd, _mm256_xor_pd, _mm512_add_pd, _mm512_div_pd,
+    _mm512_extractf64x4_pd, _mm512_loadu_pd, _mm512_loadu_si512, _mm512_mask_blend_pd,
+    _mm512_mul_pd, _mm512_permutex2var_pd, _mm512_set1_pd, _mm512_storeu_pd, _mm512_sub_pd,
+    _mm_cvtsd_f64, _mm_loadu_pd, _mm_storeu_pd, _mm_unpackhi_pd,
 };
 use core::fmt;
 use core::mem::size_of;
@@ -114,7 +117,19 @@ x86_lane!(
     /// Four `f64` lanes in one AVX register.
     Avx2x4, __m256d, 4,
     _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd,
-    _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd
+    _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd;
+    #[inline(always)]
+    fn pack<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
+        Self::pack_pairs(xs)
+    }
+    #[inline(always)]
+    fn unpack_by<T, const N: usize>(
+        x: &[Self; N],
+        out: &mut [T],
+        row: impl FnMut(&mut T) -> &mut [f64; N],
+    ) {
+        Self::unpack_pairs(x, out, row);
+    }
 );
 
 x86_lane!(
@@ -134,6 +149,22 @@ x86_lane!(
             }
             a
         }
+    }
+    #[inline(always)]
+    fn unpack_by<T, const N: usize>(
+        x: &[Self; N],
+        out: &mut [T],
+        mut row: impl FnMut(&mut T) -> &mut [f64; N],
+    ) {
+        // Two halves of four lanes, each as on AVX2.
+        let zero = Self::from_f64(0.0).half::<0>();
+        let (mut lo, mut hi) = ([zero; N], [zero; N]);
+        for ((l, h), x) in lo.iter_mut().zip(hi.iter_mut()).zip(x) {
+            (*l, *h) = (x.half::<0>(), x.half::<1>());
+        }
+        let (a, b) = out[..8].split_at_mut(4);
+        unpack4(&lo, a, &mut row);
+        unpack4(&hi, b, &mut row);
     }
     #[inline(always)]
     fn unpack<const N: usize>(x: &[Self; N], out: &mut [SVector<f64, N>]) {
@@ -158,7 +189,118 @@ impl Avx2x4 {
     }
 }
 
+impl Avx2x4 {
+    /// [`Lanes::pack`] two components at a time: the pair of each of the four states is one
+    /// 128-bit load, states 0 and 2 (1 and 3) share a register, and one unpack of the two
+    /// registers gives each component. An odd last component is gathered lane by lane.
+    #[inline(always)]
+    fn pack_pairs<const N: usize>(xs: &[SVector<f64, N>]) -> [Self; N] {
+        let xs = &xs[..4];
+        let r: [&[f64; N]; 4] = [
+            &xs[0].data.0[0],
+            &xs[1].data.0[0],
+            &xs[2].data.0[0],
+            &xs[3].data.0[0],
+        ];
+        let mut out = [Self::from_f64(0.0); N];
+        for p in 0..N / 2 {
+            let i = 2 * p;
+            // SAFETY: as in `to_array`; `i + 1 < N`, so each 128-bit load reads two doubles of
+            // one state's array.
+            unsafe {
+                let half = |k: usize| _mm_loadu_pd(r[k].as_ptr().add(i));
+                let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(half(0)), half(2));
+                let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(half(1)), half(3));
+                out[i] = Avx2x4(_mm256_unpacklo_pd(a, b));
+                out[i + 1] = Avx2x4(_mm256_unpackhi_pd(a, b));
+            }
+        }
+        if N % 2 == 1 {
+            let i = N - 1;
+            // SAFETY: as in `to_array`.
+            out[i] = Avx2x4(unsafe { _mm256_set_pd(r[3][i], r[2][i], r[1][i], r[0][i]) });
+        }
+        out
+    }
+
+    /// [`Lanes::unpack_by`] two components at a time, the inverse of
+    /// [`pack_pairs`](Self::pack_pairs).
+    #[inline(always)]
+    fn unpack_pairs<T, const N: usize>(
+        x: &[Self; N],
+        out: &mut [T],
+        row: impl FnMut(&mut T) -> &mut [f64; N],
+    ) {
+        // SAFETY: as in `to_array`.
+        let mut regs = [unsafe { _mm256_setzero_pd() }; N];
+        for (r, x) in regs.iter_mut().zip(x) {
+            *r = x.0;
+        }
+        unpack4(&regs, &mut out[..4], row);
+    }
+}
+
+/// Lane `k` of the registers `x` written to `row(&mut out[k])`, `k < 4`: one unpack per pair
+/// of components and 128-bit stores of its halves (an odd last component lane by lane).
+#[inline(always)]
+fn unpack4<T, const N: usize>(
+    x: &[__m256d; N],
+    out: &mut [T],
+    mut row: impl FnMut(&mut T) -> &mut [f64; N],
+) {
+    let out = &mut out[..4];
+    // SAFETY (every block of this function): as in `to_array`.
+    let zero = unsafe { _mm256_setzero_pd() };
+    let (mut lo, mut hi) = ([zero; N], [zero; N]);
+    for p in 0..N / 2 {
+        // Lanes 0 and 2 (`lo`), 1 and 3 (`hi`) of components `2p` and `2p + 1`.
+        unsafe {
+            lo[p] = _mm256_unpacklo_pd(x[2 * p], x[2 * p + 1]);
+            hi[p] = _mm256_unpackhi_pd(x[2 * p], x[2 * p + 1]);
+        }
+    }
+    let last = if N % 2 == 1 { x[N - 1] } else { zero };
+    let (last_lo, last_hi) = unsafe {
+        (
+            _mm256_castpd256_pd128(last),
+            _mm256_extractf128_pd::<1>(last),
+        )
+    };
+    for (k, o) in out.iter_mut().enumerate() {
+        let r = row(o);
+        for p in 0..N / 2 {
+            let v = unsafe {
+                match k {
+                    0 => _mm256_castpd256_pd128(lo[p]),
+                    1 => _mm256_castpd256_pd128(hi[p]),
+                    2 => _mm256_extractf128_pd::<1>(lo[p]),
+                    _ => _mm256_extractf128_pd::<1>(hi[p]),
+                }
+            };
+            // SAFETY: as in `to_array`; `2p + 1 < N`: two doubles of `r`.
+            unsafe { _mm_storeu_pd(r.as_mut_ptr().add(2 * p), v) };
+        }
+        if N % 2 == 1 {
+            r[N - 1] = unsafe {
+                match k {
+                    0 => _mm_cvtsd_f64(last_lo),
+                    1 => _mm_cvtsd_f64(_mm_unpackhi_pd(last_lo, last_lo)),
+                    2 => _mm_cvtsd_f64(last_hi),
+                    _ => _mm_cvtsd_f64(_mm_unpackhi_pd(last_hi, last_hi)),
+                }
+            };
+        }
+    }
+}
+
 impl Avx512x8 {
+    /// Lanes `4 H..4 H + 4`.
+    #[inline(always)]
+    fn half<const H: i32>(self) -> __m256d {
+        // SAFETY: as in `to_array`.
+        unsafe { _mm512_extractf64x4_pd::<H>(self.0) }
+    }
+
     /// `−x` as `(−1) · x`, which IEEE 754 makes an exact sign flip (AVX-512F has no `xor_pd`,
     /// which is AVX-512DQ).
     #[inline(always)]

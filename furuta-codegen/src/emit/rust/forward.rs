@@ -24,6 +24,7 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
     let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let (body, ops) = b.finish(ctx);
     let ret = from_entries(ctx, ctx.nq, 1, outs);
+    let inline = super::methods::inline_attr("forward_dynamics", &ops);
     Method {
         name: "forward_dynamics".into(),
         tokens: quote! {
@@ -33,7 +34,7 @@ pub(super) fn forward_in(ctx: &EmitCtx, mut b: Body, names: &Names, mech: &Mecha
             /// `w × q_i` on S²); the tangential unknowns `w` solve the symmetric positive
             /// definite system `A(q) w = c(q, q̇, u)`: a 2 × 2 system by Cramer's rule (one
             /// division), a larger one by an unrolled LDLᵀ factorisation.
-            #[inline]
+            #inline
             #[must_use]
             pub fn forward_dynamics(&self, q: &#vq, qd: &#vq, input: &#vu) -> #vq {
                 #body

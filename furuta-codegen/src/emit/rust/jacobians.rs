@@ -389,6 +389,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let ret_u = from_entries(ctx, nq, nu, flat(jac.ju));
     let (body, ops) = jac.b.finish(ctx);
     let (vq, vu, krate) = (vec_ty(ctx, nq), vec_ty(ctx, nu), &ctx.krate);
+    let inline = super::methods::inline_attr("forward_dynamics_jacobians", &ops);
     Method {
         name: "forward_dynamics_jacobians".into(),
         tokens: quote! {
@@ -401,7 +402,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
             /// ∂(|q̇_i|² q_i)/∂x`. They differentiate the emitted function, an extension of the
             /// dynamics off the manifold; only their action on directions tangent to `TQ` is
             /// intrinsic (see `Jacobians`).
-            #[inline]
+            #inline
             #[must_use]
             pub fn forward_dynamics_jacobians(&self, q: &#vq, qd: &#vq, input: &#vu) -> #krate::Jacobians<Scalar, #nq, #nu> {
                 #body

@@ -34,7 +34,35 @@ fn args(ctx: &EmitCtx, names: &Names, qd: bool, input: bool) -> TokenStream {
     }
 }
 
-/// A documented `#[inline] #[must_use] pub fn name(&self, args) -> ty { body ret }`.
+/// The methods the batch functions of `furuta_core::batch` run on lanes.
+const BATCH_METHODS: [&str; 4] = [
+    "kinetic_energy",
+    "potential_energy",
+    "forward_dynamics",
+    "forward_dynamics_jacobians",
+];
+
+/// Above this many operations a batch method keeps a plain `#[inline]`: forcing such a body
+/// into every call site costs more build time than the batch path gains.
+const FORCE_INLINE_OPS: u32 = 2000;
+
+/// The inlining attribute of the generated method `name`: `#[inline(always)]` for the methods
+/// of [`BATCH_METHODS`] up to [`FORCE_INLINE_OPS`] operations, `#[inline]` otherwise.
+///
+/// The batch functions run those methods inside functions compiled for AVX2 or AVX-512
+/// (`#[target_feature]`); a method's code only gets those instructions when it is inlined
+/// there, which LLVM's cost model does not promise for a body of hundreds of lane operations.
+pub(super) fn inline_attr(name: &str, ops: &OpCount) -> TokenStream {
+    let total = ops.add + ops.mul + ops.div + ops.sqrt;
+    if BATCH_METHODS.contains(&name) && total <= FORCE_INLINE_OPS {
+        quote!(#[inline(always)])
+    } else {
+        quote!(#[inline])
+    }
+}
+
+/// A documented `#[inline] #[must_use] pub fn name(&self, args) -> ty { body ret }` (the
+/// attribute as [`inline_attr`] chooses).
 fn method(
     name: &str,
     doc: &str,
@@ -46,11 +74,12 @@ fn method(
     let doc = format!(" {doc}");
     let ident = format_ident!("{}", name);
     let (body, ret) = code;
+    let inline = inline_attr(name, &ops);
     Method {
         name: name.to_string(),
         tokens: quote! {
             #[doc = #doc]
-            #[inline]
+            #inline
             #[must_use]
             pub fn #ident(&self, #args) -> #ty {
                 #body

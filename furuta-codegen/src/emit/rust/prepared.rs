@@ -173,6 +173,7 @@ pub fn items(ctx: &EmitCtx, names: &Names, mech: &Mechanics, t: &Target) -> Toke
          once, by [`{name}::prepare`]; it implements `Model` (every other method is the model's)."
     );
     let model_impl = model_impl(ctx, t, &prepared);
+    let batch_impl = batch_impl(ctx, t, &prepared);
     quote! {
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, PartialEq)]
@@ -200,8 +201,10 @@ pub fn items(ctx: &EmitCtx, names: &Names, mech: &Mechanics, t: &Target) -> Toke
             }
         }
 
+        // The forward dynamics needs only the arithmetic of `LaneField`, so that the batch
+        // functions run it on lanes too.
         #[allow(dead_code, non_snake_case, unused_variables, clippy::all, clippy::pedantic)]
-        impl<Scalar: #na::RealField + Copy> #prepared<Scalar> {
+        impl<Scalar: #krate::batch::LaneField> #prepared<Scalar> {
             /// The model it was prepared from.
             #[must_use]
             pub fn model(&self) -> &#name<Scalar> {
@@ -212,5 +215,47 @@ pub fn items(ctx: &EmitCtx, names: &Names, mech: &Mechanics, t: &Target) -> Toke
         }
 
         #model_impl
+
+        #batch_impl
+    }
+}
+
+/// `BatchModel` for the prepared `f64` model: the parameters and the prepared slots broadcast
+/// to lanes once per batch call, the prepared forward dynamics on lanes, every other method the
+/// model's.
+fn batch_impl(ctx: &EmitCtx, t: &Target, prepared: &Ident) -> TokenStream {
+    let (krate, name, nq, nu) = (&ctx.krate, t.name, ctx.nq, t.nu);
+    let na = quote!(#krate::__private::nalgebra);
+    let lf = quote!(#krate::batch::LaneField);
+    let bm = quote!(#krate::batch::BatchModel<#nq, #nu>);
+    let vq = quote!(#na::SVector<L, #nq>);
+    let vu = quote!(#na::SVector<L, #nu>);
+    quote! {
+        impl #bm for #prepared<f64> {
+            type Lanes<L: #lf> = #prepared<L>;
+            #[inline(always)]
+            fn splat<L: #lf>(&self) -> #prepared<L> {
+                #prepared {
+                    model: <#name<f64> as #bm>::splat(&self.model),
+                    prepared: self.prepared.map(<L as #lf>::from_f64),
+                }
+            }
+            #[inline(always)]
+            fn lanes_kinetic_energy<L: #lf>(m: &#prepared<L>, q: &#vq, qd: &#vq) -> L {
+                m.model.kinetic_energy(q, qd)
+            }
+            #[inline(always)]
+            fn lanes_potential_energy<L: #lf>(m: &#prepared<L>, q: &#vq) -> L {
+                m.model.potential_energy(q)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics<L: #lf>(m: &#prepared<L>, q: &#vq, qd: &#vq, input: &#vu) -> #vq {
+                m.forward_dynamics(q, qd, input)
+            }
+            #[inline(always)]
+            fn lanes_forward_dynamics_jacobians<L: #lf>(m: &#prepared<L>, q: &#vq, qd: &#vq, input: &#vu) -> #krate::Jacobians<L, #nq, #nu> {
+                m.model.forward_dynamics_jacobians(q, qd, input)
+            }
+        }
     }
 }
