@@ -139,6 +139,42 @@ fn lab_batches_equal_scalar_calls() {
     check::<Lab, 4, 1>(4);
 }
 
+furuta::pendulum! {
+    /// A spherical pendulum: three ambient coordinates (an odd count below four) and no input.
+    pub model Spherical {
+        parameters { m: mass = 2.0, l: length = 1.5, g: real = 9.81 }
+        links { q: S2 }
+        masses { bob: m at l * q }
+        gravity g;
+    }
+}
+
+furuta::pendulum! {
+    /// An arm with two spherical links: eight ambient coordinates (four pairs).
+    pub model ArmTwoSpherical {
+        parameters {
+            m1: mass = 0.3, m2: mass = 0.2, m3: mass = 0.1,
+            L1: length = 0.3, L2: length = 0.25, L3: length = 0.2, g: real = 9.81,
+        }
+        links { q1: S1, q2: S2, q3: S2 }
+        masses {
+            a: m1 at L1 * C * q1,
+            b: m2 at L1 * C * q1 + L2 * q2,
+            c: m3 at L1 * C * q1 + L2 * q2 + L3 * q3,
+        }
+        gravity g;
+        torques { u on q1 }
+    }
+}
+
+#[test]
+fn other_vector_lengths_batch_as_scalar_calls() {
+    // The transpositions move pairs of components: an odd count (3, and 5 above), no input
+    // (`NU = 0`) and several pairs (8) against the scalar calls.
+    check::<Spherical, 3, 0>(11);
+    check::<ArmTwoSpherical, 8, 1>(12);
+}
+
 #[test]
 fn mismatched_lengths_are_errors() {
     let p = Conventional::default();

@@ -11,6 +11,10 @@
 //! contraction into fused multiply–adds), so batch results equal the scalar ones to round-off
 //! (in practice bit for bit).
 //!
+//! A model's prepared form (`model.prepare()`, the parameter-only subexpressions computed once)
+//! is a [`BatchModel`] too: its batches run the prepared forward dynamics and equal the
+//! prepared model's scalar calls.
+//!
 //! ```
 //! use furuta_core::batch;
 //! use furuta_core::nalgebra::SVector;
