@@ -288,6 +288,24 @@ fn pack<L: Lanes, const N: usize>(xs: &[SVector<f64, N>], base: usize) -> SVecto
     SVector::from_data(ArrayStorage([L::pack(&xs[base..base + L::LANES])]))
 }
 
+/// The first `full` entries of each slice in packs of `L::LANES` (`full` a multiple of it):
+/// iterating chunks, not indices, lets LLVM drop the bounds checks from the pack loop.
+#[allow(clippy::type_complexity)]
+#[inline(always)]
+fn packs<'a, L: Lanes, A, B, C, D>(
+    full: usize,
+    a: &'a [A],
+    b: &'a [B],
+    c: &'a [C],
+    d: &'a mut [D],
+) -> impl Iterator<Item = (((&'a [A], &'a [B]), &'a [C]), &'a mut [D])> {
+    a[..full]
+        .chunks_exact(L::LANES)
+        .zip(b[..full].chunks_exact(L::LANES))
+        .zip(c[..full].chunks_exact(L::LANES))
+        .zip(d[..full].chunks_exact_mut(L::LANES))
+}
+
 struct ForwardDynamics<'a, M, const NQ: usize, const NU: usize> {
     model: &'a M,
     q: &'a [SVector<f64, NQ>],
@@ -304,14 +322,11 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
         let m = self.model.splat::<L>();
         let n = self.q.len();
         let full = n - n % L::LANES;
-        for base in (0..full).step_by(L::LANES) {
-            let r = M::lanes_forward_dynamics(
-                &m,
-                &pack(self.q, base),
-                &pack(self.qd, base),
-                &pack(self.u, base),
-            );
-            L::unpack(&r.data.0[0], &mut self.out[base..base + L::LANES]);
+        for (((q, qd), u), out) in
+            packs::<L, _, _, _, _>(full, self.q, self.qd, self.u, &mut *self.out)
+        {
+            let r = M::lanes_forward_dynamics(&m, &pack(q, 0), &pack(qd, 0), &pack(u, 0));
+            L::unpack(&r.data.0[0], out);
         }
         for i in full..n {
             self.out[i] = self
@@ -405,14 +420,10 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
         let m = self.model.splat::<L>();
         let n = self.q.len();
         let full = n - n % L::LANES;
-        for base in (0..full).step_by(L::LANES) {
-            let j = M::lanes_forward_dynamics_jacobians(
-                &m,
-                &pack(self.q, base),
-                &pack(self.qd, base),
-                &pack(self.u, base),
-            );
-            let out = &mut self.out[base..base + L::LANES];
+        for (((q, qd), u), out) in
+            packs::<L, _, _, _, _>(full, self.q, self.qd, self.u, &mut *self.out)
+        {
+            let j = M::lanes_forward_dynamics_jacobians(&m, &pack(q, 0), &pack(qd, 0), &pack(u, 0));
             L::unpack_by(&j.qdd.data.0[0], out, |o| &mut o.qdd.data.0[0]);
             for c in 0..NQ {
                 L::unpack_by(&j.q.data.0[c], out, |o| &mut o.q.data.0[c]);
