@@ -11,6 +11,10 @@
 //! contraction into fused multiply–adds), so batch results equal the scalar ones to round-off
 //! (in practice bit for bit).
 //!
+//! A model's prepared form (`model.prepare()`, the parameter-only subexpressions computed once)
+//! is a [`BatchModel`] too: its batches run the prepared forward dynamics and equal the
+//! prepared model's scalar calls.
+//!
 //! ```
 //! use furuta_core::batch;
 //! use furuta_core::nalgebra::SVector;
@@ -43,7 +47,7 @@ mod x86;
 
 use core::fmt;
 
-use nalgebra::{ArrayStorage, SMatrix, SVector};
+use nalgebra::{ArrayStorage, SVector};
 
 pub use lanes::{F64x4, F64x8, LaneField, Lanes};
 
@@ -284,18 +288,22 @@ fn pack<L: Lanes, const N: usize>(xs: &[SVector<f64, N>], base: usize) -> SVecto
     SVector::from_data(ArrayStorage([L::pack(&xs[base..base + L::LANES])]))
 }
 
-/// Writes lane `k` of a matrix of lanes into `out`.
+/// The first `full` entries of each slice in packs of `L::LANES` (`full` a multiple of it):
+/// iterating chunks, not indices, lets LLVM drop the bounds checks from the pack loop.
+#[allow(clippy::type_complexity)]
 #[inline(always)]
-fn unpack<L: Lanes, const R: usize, const C: usize>(
-    x: &SMatrix<L, R, C>,
-    k: usize,
-    out: &mut SMatrix<f64, R, C>,
-) {
-    for (o, v) in out.data.0.iter_mut().zip(&x.data.0) {
-        for (o, v) in o.iter_mut().zip(v) {
-            *o = v.lane(k);
-        }
-    }
+fn packs<'a, L: Lanes, A, B, C, D>(
+    full: usize,
+    a: &'a [A],
+    b: &'a [B],
+    c: &'a [C],
+    d: &'a mut [D],
+) -> impl Iterator<Item = (((&'a [A], &'a [B]), &'a [C]), &'a mut [D])> {
+    a[..full]
+        .chunks_exact(L::LANES)
+        .zip(b[..full].chunks_exact(L::LANES))
+        .zip(c[..full].chunks_exact(L::LANES))
+        .zip(d[..full].chunks_exact_mut(L::LANES))
 }
 
 struct ForwardDynamics<'a, M, const NQ: usize, const NU: usize> {
@@ -314,14 +322,11 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
         let m = self.model.splat::<L>();
         let n = self.q.len();
         let full = n - n % L::LANES;
-        for base in (0..full).step_by(L::LANES) {
-            let r = M::lanes_forward_dynamics(
-                &m,
-                &pack(self.q, base),
-                &pack(self.qd, base),
-                &pack(self.u, base),
-            );
-            L::unpack(&r.data.0[0], &mut self.out[base..base + L::LANES]);
+        for (((q, qd), u), out) in
+            packs::<L, _, _, _, _>(full, self.q, self.qd, self.u, &mut *self.out)
+        {
+            let r = M::lanes_forward_dynamics(&m, &pack(q, 0), &pack(qd, 0), &pack(u, 0));
+            L::unpack(&r.data.0[0], out);
         }
         for i in full..n {
             self.out[i] = self
@@ -415,19 +420,17 @@ impl<M: BatchModel<NQ, NU>, const NQ: usize, const NU: usize> Job
         let m = self.model.splat::<L>();
         let n = self.q.len();
         let full = n - n % L::LANES;
-        for base in (0..full).step_by(L::LANES) {
-            let j = M::lanes_forward_dynamics_jacobians(
-                &m,
-                &pack(self.q, base),
-                &pack(self.qd, base),
-                &pack(self.u, base),
-            );
-            let out = &mut self.out[base..base + L::LANES];
-            for (k, o) in out.iter_mut().enumerate() {
-                unpack(&j.qdd, k, &mut o.qdd);
-                unpack(&j.q, k, &mut o.q);
-                unpack(&j.qd, k, &mut o.qd);
-                unpack(&j.u, k, &mut o.u);
+        for (((q, qd), u), out) in
+            packs::<L, _, _, _, _>(full, self.q, self.qd, self.u, &mut *self.out)
+        {
+            let j = M::lanes_forward_dynamics_jacobians(&m, &pack(q, 0), &pack(qd, 0), &pack(u, 0));
+            L::unpack_by(&j.qdd.data.0[0], out, |o| &mut o.qdd.data.0[0]);
+            for c in 0..NQ {
+                L::unpack_by(&j.q.data.0[c], out, |o| &mut o.q.data.0[c]);
+                L::unpack_by(&j.qd.data.0[c], out, |o| &mut o.qd.data.0[c]);
+            }
+            for c in 0..NU {
+                L::unpack_by(&j.u.data.0[c], out, |o| &mut o.u.data.0[c]);
             }
         }
         for i in full..n {
