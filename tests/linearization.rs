@@ -364,9 +364,11 @@ fn check_random_states<M, const NQ: usize>(
         let x = lin.chart.to_local(&lin.q, &lin.qd).unwrap();
         assert!((lin.drift.rows(0, d) - x.rows(d, d)).norm() < 1e-14 * (1.0 + x.norm()));
     }
-    // For the (S¹)² models the curvature term changes ∂ξ̈/∂ξ by about 20 % somewhere; for the
-    // 3-DOF model (constant mass blocks) the generated ∂f/∂q̇ has no tangential part along q_i,
-    // and the term vanishes.
+    // The term is `∂f/∂q̇ · (−q_i ξ̇_iᵀ)`: it vanishes when the generated `∂f/∂q̇` has no part
+    // along `q_i`. That holds for the (S¹)² models, whose velocities enter only through
+    // `ω_i = (S q_i)ᵀ q̇_i` (`∂ω_i/∂q̇_i = S q_i ⊥ q_i`, and `|q̇_i|² = ω_i²`), and for the 3-DOF
+    // model (constant mass blocks); with the componentwise form it changed `∂ξ̈/∂ξ` of the
+    // (S¹)² models by about 20 %. Either way `A` matches the chart's dual numbers above.
     if curvature_matters {
         assert!(
             curvature_seen > 1e-2,
@@ -380,7 +382,7 @@ fn check_random_states<M, const NQ: usize>(
 #[test]
 fn linearization_at_arbitrary_states_matches_dual_numbers_of_the_chart() {
     let m = Conventional::new();
-    check_random_states(&m, 61, true, |r| {
+    check_random_states(&m, 61, false, |r| {
         let (q1, v1) = r.s1(3.0);
         let (q2, v2) = r.s1(3.0);
         (
@@ -389,7 +391,7 @@ fn linearization_at_arbitrary_states_matches_dual_numbers_of_the_chart() {
         )
     });
     let m = Modified2Dof::new();
-    check_random_states(&m, 62, true, |r| {
+    check_random_states(&m, 62, false, |r| {
         let (q1, v1) = r.s1(3.0);
         let (q2, v2) = r.s1(3.0);
         (

@@ -441,7 +441,12 @@ impl<'n> Body<'n> {
         }
         for &f in &rest {
             let e = self.expr(f);
-            let e = if matches!(self.g.node(f), Node::Add(_)) && !self.bound.contains_key(&f) {
+            // A compound factor is grouped: a sum for precedence, a product or power so that it
+            // is evaluated as one value whether it is inlined or shared (`a * (b * b)` rounds
+            // as `a * _t` with `_t = b * b`, where `a * b * b` would not), which keeps two
+            // methods that share it differently equal to the bit.
+            let compound = matches!(self.g.node(f), Node::Add(_) | Node::Mul(_) | Node::Pow(..));
+            let e = if compound && !self.bound.contains_key(&f) {
                 quote!((#e))
             } else {
                 e
