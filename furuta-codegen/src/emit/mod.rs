@@ -116,20 +116,7 @@ pub fn emit(
         nu: m.torques.len() + m.motors.len(),
         dof: mech.manifolds.iter().map(|x| x.dim()).sum(),
     };
-    let offsets: Vec<usize> = mech
-        .links
-        .iter()
-        .scan(0, |acc, l| {
-            let o = *acc;
-            *acc += l.q.len();
-            Some(o)
-        })
-        .collect();
-    let ctx = rust::EmitCtx {
-        krate: m.krate.clone(),
-        offsets,
-        nq: sh.nq,
-    };
+    let ctx = rust::EmitCtx::of(m.krate.clone(), mech);
     let methods = rust::methods(&ctx, &names, mech);
     let target = rust::prepared::Target {
         name: &m.name,

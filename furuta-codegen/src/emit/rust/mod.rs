@@ -34,6 +34,19 @@ pub struct EmitCtx {
     pub nq: usize,
 }
 
+impl EmitCtx {
+    /// The context of a model's links, with the runtime path `krate`.
+    pub fn of(krate: TokenStream, mech: &crate::mechanics::Mechanics) -> EmitCtx {
+        let mut offsets = Vec::with_capacity(mech.links.len());
+        let mut nq = 0;
+        for l in &mech.links {
+            offsets.push(nq);
+            nq += l.q.len();
+        }
+        EmitCtx { krate, offsets, nq }
+    }
+}
+
 /// An emitted method with its operation count.
 pub struct Method {
     /// The method's name.

@@ -161,20 +161,7 @@ pub(super) fn bind_system(
 /// measure by which [`crate::mechanics::omega`] decides whether to write velocities through `ω`.
 pub fn system_ops(m: &Checked, mech: &Mechanics) -> u32 {
     let names = Names::new(m);
-    let offsets: Vec<usize> = mech
-        .links
-        .iter()
-        .scan(0, |acc, l| {
-            let o = *acc;
-            *acc += l.q.len();
-            Some(o)
-        })
-        .collect();
-    let ctx = EmitCtx {
-        krate: m.krate.clone(),
-        offsets,
-        nq: mech.links.iter().map(|l| l.q.len()).sum(),
-    };
+    let ctx = EmitCtx::of(m.krate.clone(), mech);
     let mut b = Body::new(&names);
     let _ = bind_system(&mut b, mech, &Plan::full(&mech.reduced), &[]);
     let (_, ops) = b.finish(&ctx);

@@ -387,17 +387,7 @@ impl Plan {
         let Some(elim) = Plan::eliminated(&mech.reduced).filter(|p| p.kept.len() <= 1) else {
             return full;
         };
-        let mut offsets = Vec::new();
-        let mut nq = 0;
-        for l in &mech.links {
-            offsets.push(nq);
-            nq += l.q.len();
-        }
-        let ctx = EmitCtx {
-            krate: quote!(::furuta_core),
-            offsets,
-            nq,
-        };
+        let ctx = EmitCtx::of(quote!(::furuta_core), mech);
         let ops = |plan: &Plan| {
             super::forward::forward_with(&ctx, Body::new(names), names, mech, plan)
                 .ops
