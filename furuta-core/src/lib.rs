@@ -43,6 +43,8 @@ pub mod batch;
 #[cfg(feature = "std")]
 pub mod control;
 #[cfg(feature = "std")]
+pub mod identify;
+#[cfg(feature = "std")]
 pub mod integrate;
 pub mod model;
 pub mod scalar;
@@ -53,6 +55,7 @@ pub use integrate::{
     Diagnostics, DormandPrince, FixedStep, IntegrateError, Integrator, Lgvi, Rk4, Run,
 };
 pub use model::{Jacobians, Manifold, Model, OpCount, ParameterInfo, ParameterKind};
+pub use model::Regressor;
 pub use nalgebra;
 pub use scalar::WithScalar;
 pub use state::{

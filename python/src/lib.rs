@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod analysis;
+mod identify;
 mod input;
 mod rows;
 mod simulate;
@@ -141,7 +142,11 @@ impl<V: Visitor> Visitor for WithParameters<'_, V> {
         mut model: M,
     ) -> V::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64> + furuta::WithScalar<NQ, NU> + Send + Sync,
+        M: furuta::Model<NQ, NU, Scalar = f64>
+            + furuta::WithScalar<NQ, NU>
+            + furuta::Regressor<NQ, NU>
+            + Send
+            + Sync,
     {
         for (i, v) in self.values.iter().enumerate() {
             model.set_parameter(i, *v);
@@ -625,6 +630,46 @@ impl Model {
         at: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<analysis::Lqr> {
         guarded(|| analysis::Lqr::design(self, py, Q, R, at))
+    }
+
+    /// Fits the parameters to a recorded run: `t` (N,), `q` (N, nq) ambient or (N, links)
+    /// link angles φ = atan2(q_2, q_1) on an all-S¹ model, `u` (N, nu) or (N,) the input held
+    /// from each sample to the next. `known` parameters are set and held, `fit` names those to
+    /// fit (default: all others); `window` and `order` set stage one's smoothing, `refine=False`
+    /// stops after it. Returns the command line's fields as a dict: `estimates` (name →
+    /// `value`, `std_error`, `stage_one`), `condition`, `rms`, `rms_equation`, `iterations`,
+    /// `base_parameters`, `unidentifiable` and `params` (all parameters, for `with_params`).
+    /// Bad names, bad data and too little excitation raise `ValueError`.
+    #[pyo3(signature = (t, q, u, known=None, fit=None, window=21, order=3, refine=true))]
+    #[allow(clippy::too_many_arguments)]
+    fn identify<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+        known: Option<&Bound<'py, PyDict>>,
+        fit: Option<Vec<String>>,
+        window: usize,
+        order: usize,
+        refine: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guarded(|| identify::run(self, py, t, q, u, known, fit, (window, order), refine))
+    }
+
+    /// This model with the parameters given by keyword changed (the others kept), e.g.
+    /// `m.with_params(**fit["params"])`; the constructor's checks.
+    #[pyo3(signature = (**params))]
+    fn with_params(&self, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut given = Vec::new();
+        if let Some(params) = params {
+            for (k, v) in params.iter() {
+                let key: String = k.extract()?;
+                given.push((key.clone(), parameter_value(&key, &v)?));
+            }
+        }
+        let values = self.visit(SetParameters(given)).map_err(value_error)?;
+        Ok(Model { info: self.info, values })
     }
 
     /// Integrates from `(q0, qdot0)` with `integrator` (`"lgvi"`, `"rk4"` or `"dopri"`) for

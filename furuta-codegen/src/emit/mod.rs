@@ -141,12 +141,16 @@ pub fn emit(
     let constants = constants(&sh, mech, &names, &methods, &forms);
     let model = model_impl(&sh);
     let batch = batch_impl(&sh);
+    let regressor_consts = rust::regressor::constants(&m.name, &names, mech);
+    let regressor_impl = rust::regressor::trait_impl(&ctx, &m.name, sh.nu, mech);
     let tokens = quote! {
         #definition
         #constants
         #inherent_impl
         #batch
         #model
+        #regressor_consts
+        #regressor_impl
 
         #prepared
     };

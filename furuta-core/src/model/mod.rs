@@ -1,10 +1,12 @@
 //! The [`Model`] trait every generated pendulum implements, and the metadata types it exposes.
 
 mod checked;
+mod regressor;
 
 use nalgebra::{RealField, SMatrix, SVector};
 
 pub use checked::{check_layout_of, check_parameters, checked_forward_dynamics};
+pub use regressor::Regressor;
 
 /// The manifold a link lives on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -15,6 +15,8 @@ mod basin;
 mod check;
 pub(crate) mod control;
 mod demo;
+mod excite;
+pub(crate) mod identify;
 pub(crate) mod eval;
 pub(crate) mod flags;
 mod json;
@@ -117,6 +119,11 @@ enum Command {
     New(new::NewArgs),
     /// Run the DSL compiler on a model file and print its diagnostics with source snippets.
     Check(check::CheckArgs),
+    /// Fit a model's parameters to a recorded run (CSV): JSON with the estimates, their
+    /// standard errors, the base parameters and the fit's residual.
+    Identify(Box<identify::IdentifyArgs>),
+    /// Write an excitation signal for a recording (CSV of t and the inputs, within ±U).
+    Excite(excite::ExciteArgs),
 }
 
 /// Arguments of `show`.
@@ -174,6 +181,8 @@ pub fn main() -> ExitCode {
         Command::Animate(a) => animate::run(&a),
         Command::New(a) => new::run(&a),
         Command::Check(a) => check::run(&a),
+        Command::Identify(a) => identify::run(&a),
+        Command::Excite(a) => excite::run(&a),
     };
     match result {
         Ok(()) | Err(Failure::Closed) => ExitCode::SUCCESS,

@@ -20,6 +20,7 @@ pub fn methods(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Vec<Method> {
     out.push(residual(ctx, names, mech));
     out.push(super::forward::forward(ctx, names, mech));
     out.push(super::jacobians::jacobians(ctx, names, mech));
+    out.extend(super::regressor::methods(ctx, names, mech));
     out
 }
 

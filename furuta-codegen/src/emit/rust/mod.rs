@@ -13,6 +13,7 @@ mod jacobians;
 mod looped;
 pub mod methods;
 pub mod prepared;
+pub mod regressor;
 mod reduced;
 pub(crate) mod solve;
 

@@ -83,6 +83,14 @@ pub struct SimulateArgs {
     /// (default 0).
     #[arg(long, value_name = "U,...", allow_hyphen_values = true)]
     pub u: Option<String>,
+    /// Inputs replayed from a CSV of `t` and one column per input (as `furuta excite` writes
+    /// it), held from each sample to the next (`--u-between hold`) or interpolated
+    /// (`linear`); the first value before the first sample, the last after the last.
+    #[arg(long, value_name = "FILE.csv")]
+    pub u_file: Option<PathBuf>,
+    /// How `--u-file`'s input runs between its samples.
+    #[arg(long, value_enum, default_value_t = super::replay::Between::Hold)]
+    pub u_between: super::replay::Between,
     /// Time step [s] of rk4 and lgvi; largest step of dopri.
     #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub dt: f64,
@@ -231,6 +239,8 @@ pub struct Sim {
     pub u_max: Option<String>,
     /// `--q` and `--r`.
     pub weights: Weights,
+    /// `--u-file`: its path and text, and `--u-between`.
+    pub u_file: Option<(String, String, super::replay::Between)>,
 }
 
 impl Sim {
@@ -252,6 +262,7 @@ impl Sim {
                 "--u gives constant torques; with --controller the controller sets them".into(),
             ));
         }
+        let u_file = read_u_file(args)?;
         let weights = args.weights.parse()?;
         let q0 = numbers("q0", &args.q0)?;
         let qd0 = numbers("qdot0", &args.qdot0)?;
@@ -303,8 +314,27 @@ impl Sim {
             controller: args.controller,
             u_max: args.limit.u_max.clone(),
             weights,
+            u_file,
         })
     }
+}
+
+/// `--u-file`'s text, refused with `--u` or `--controller`.
+fn read_u_file(
+    args: &SimulateArgs,
+) -> Result<Option<(String, String, super::replay::Between)>, Failure> {
+    let Some(path) = &args.u_file else {
+        return Ok(None);
+    };
+    if args.u.is_some() || args.controller.is_some() {
+        return Err(Failure::Usage(
+            "--u-file sets the inputs; give neither --u nor --controller with it".into(),
+        ));
+    }
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::Usage(format!("--u-file {shown}: cannot read it: {e}")))?;
+    Ok(Some((shown, text, args.u_between)))
 }
 
 /// `WxH`.

@@ -17,6 +17,8 @@ pub enum Law<M, const NQ: usize, const NU: usize> {
     Lqr(Box<Saturated<LocalLqr<NQ, NU>, NU>>),
     /// The swing-up supervisor.
     SwingUp(Box<Supervisor<EnergySwingUp<M, NQ, NU>, NQ, NU>>),
+    /// Inputs replayed from a file (`--u-file`).
+    Replay(Box<super::replay::Replay<NU>>),
 }
 
 impl<M, const NQ: usize, const NU: usize> Law<M, NQ, NU>
@@ -72,6 +74,7 @@ where
             Law::Constant(u) => *u,
             Law::Lqr(c) => c.control(t, q, qd),
             Law::SwingUp(c) => c.control(t, q, qd),
+            Law::Replay(r) => r.at(t),
         }
     }
 
@@ -95,7 +98,7 @@ where
                     text.push_str(&format!("\nthe LQR lost the state: {e}"));
                 }
             }
-            Law::Constant(_) => {}
+            Law::Constant(_) | Law::Replay(_) => {}
         }
         text
     }

@@ -6,6 +6,7 @@
 
 pub(crate) mod args;
 mod law;
+mod replay;
 mod sink;
 mod summary;
 
@@ -220,7 +221,7 @@ impl Sim {
                 furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
             )
         });
-        let (law, description) = Law::new(
+        let (mut law, description) = Law::new(
             &model,
             name,
             self.controller,
@@ -228,7 +229,14 @@ impl Sim {
             self.u_max.as_deref(),
             &self.weights,
         )?;
-        let torqued = dissipative || self.controller.is_some() || u.iter().any(|&x| x != 0.0);
+        if let Some((path, text, between)) = &self.u_file {
+            let names = state::meta::<M, NQ, NU>().torques;
+            law = Law::Replay(Box::new(replay::Replay::read(path, text, names, *between)?));
+        }
+        let torqued = dissipative
+            || self.controller.is_some()
+            || self.u_file.is_some()
+            || u.iter().any(|&x| x != 0.0);
         let largest_input = Cell::new(0.0f64);
         // The inputs as applied (time of each evaluation), for the animation's input readout.
         let applied = RefCell::new(Vec::<(f64, SVector<f64, NU>)>::new());

@@ -1,0 +1,144 @@
+//! Excitation signals for a recording: multisines and chirps that respect an input limit.
+
+use core::f64::consts::PI;
+
+/// The shape of an excitation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A sum of sines at the harmonics of `1/t_end` in the band, with Schroeder's phases (a low
+    /// crest factor), scaled so that its largest sample is the limit.
+    Multisine,
+    /// A linear sweep of the band's frequencies over the run, at the limit's amplitude.
+    Chirp,
+}
+
+/// An excitation: `inputs` signals, sampled at `rate` for `t_end` seconds, each within
+/// `±u_max`, exciting frequencies from `f_low` to `f_high` [Hz].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Excitation {
+    /// Multisine or chirp.
+    pub kind: Kind,
+    /// The input limit (positive).
+    pub u_max: f64,
+    /// Duration [s].
+    pub t_end: f64,
+    /// Samples per second.
+    pub rate: f64,
+    /// Lowest frequency [Hz].
+    pub f_low: f64,
+    /// Highest frequency [Hz].
+    pub f_high: f64,
+}
+
+impl Excitation {
+    /// Why the settings are unusable, if they are.
+    pub fn check(&self) -> Result<(), String> {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(self.u_max) {
+            return Err(format!("the input limit must be positive, not {}", self.u_max));
+        }
+        if !positive(self.t_end) || !positive(self.rate) {
+            return Err(format!(
+                "the duration and the rate must be positive, not {} s and {} Hz",
+                self.t_end, self.rate
+            ));
+        }
+        if !(positive(self.f_low) && self.f_high > self.f_low && self.f_high.is_finite()) {
+            return Err(format!(
+                "the band must be 0 < f_low < f_high, not {} to {} Hz",
+                self.f_low, self.f_high
+            ));
+        }
+        if self.f_high > 0.5 * self.rate {
+            return Err(format!(
+                "the band's top {} Hz is above the Nyquist frequency {} Hz of the rate",
+                self.f_high,
+                0.5 * self.rate
+            ));
+        }
+        let first = (self.f_low * self.t_end).ceil().max(1.0);
+        if self.kind == Kind::Multisine && (self.f_high * self.t_end).floor() < first {
+            return Err(format!(
+                "a multisine of {} s has harmonics of {} Hz only, none from {} to {} Hz: \
+                 lengthen the run or widen the band",
+                self.t_end,
+                1.0 / self.t_end,
+                self.f_low,
+                self.f_high
+            ));
+        }
+        Ok(())
+    }
+
+    /// The sample times and, per sample, the `inputs` values (input `j` of a multisine takes
+    /// every `inputs`-th harmonic from the `j`-th, so that the inputs are uncorrelated; chirps
+    /// of several inputs are shifted in time).
+    #[must_use]
+    pub fn samples(&self, inputs: usize) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let n = (self.t_end * self.rate).round() as usize + 1;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 / self.rate).collect();
+        let mut u = vec![vec![0.0; inputs]; n];
+        for j in 0..inputs {
+            let s = match self.kind {
+                Kind::Multisine => self.multisine(&t, j, inputs),
+                Kind::Chirp => self.chirp(&t, j, inputs),
+            };
+            for (k, v) in s.into_iter().enumerate() {
+                u[k][j] = v;
+            }
+        }
+        (t, u)
+    }
+
+    fn multisine(&self, t: &[f64], j: usize, inputs: usize) -> Vec<f64> {
+        let f0 = 1.0 / self.t_end;
+        let first = ((self.f_low / f0).ceil() as usize).max(1);
+        let last = (self.f_high / f0).floor() as usize;
+        let ks: Vec<usize> = (first..=last).filter(|k| k % inputs.max(1) == j).collect();
+        let m = ks.len().max(1) as f64;
+        let raw: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                ks.iter()
+                    .enumerate()
+                    .map(|(i, &k)| {
+                        let phase = -PI * (i * (i + 1)) as f64 / m;
+                        (2.0 * PI * k as f64 * f0 * t + phase).cos()
+                    })
+                    .sum()
+            })
+            .collect();
+        let peak = raw.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        raw.into_iter()
+            .map(|x| if peak > 0.0 { self.u_max * x / peak } else { 0.0 })
+            .collect()
+    }
+
+    fn chirp(&self, t: &[f64], j: usize, inputs: usize) -> Vec<f64> {
+        let shift = self.t_end * j as f64 / inputs.max(1) as f64;
+        let rate = (self.f_high - self.f_low) / self.t_end;
+        t.iter()
+            .map(|&t| {
+                let s = (t + shift) % self.t_end;
+                self.u_max * (2.0 * PI * (self.f_low * s + 0.5 * rate * s * s)).sin()
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn signals_respect_the_limit_and_reach_it() {
+        for kind in [Kind::Multisine, Kind::Chirp] {
+            let e = Excitation { kind, u_max: 3.0, t_end: 10.0, rate: 500.0, f_low: 0.2, f_high: 5.0 };
+            e.check().unwrap();
+            let (t, u) = e.samples(2);
+            assert_eq!(t.len(), 5001);
+            let peak = u.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+            assert!(peak <= 3.0 + 1e-12 && peak > 2.9, "{kind:?}: {peak}");
+        }
+    }
+}
