@@ -115,9 +115,14 @@ class Rig:
     def reset(self, q, qdot):
         """Puts the rig in the furuta state `(q, q̇)` at `t = 0`; the encoders are zeroed at
         `θ1 = 0` and the hanging pendulum, as on a rig started at rest."""
+        self.reset_angles(angles_of(q), rates_of(q, qdot))
+
+    def reset_angles(self, theta, theta_dot):
+        """Puts the rig at the hinge angles `θ` (not wrapped: the encoders count whole turns
+        from zero) and rates `θ̇` at `t = 0`."""
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = angles_of(q)
-        self.data.qvel[:] = rates_of(q, qdot)
+        self.data.qpos[:] = theta
+        self.data.qvel[:] = theta_dot
         mujoco.mj_forward(self.model, self.data)
 
     @property

@@ -58,8 +58,7 @@ def test_state_conventions_round_trip():
 
 def test_encoders_quantize_and_count_turns():
     rig = rig_module.Rig(lab_params())
-    q, qd = rig_module.state_of((2.5 * math.pi + 1e-3, 0.3), (0.0, 0.0))
-    rig.reset(q, qd)
+    rig.reset_angles((2.5 * math.pi + 1e-3, 0.3), (0.0, 0.0))
     counts = 2048
     delta = 2 * math.pi / counts
     phi1, phi2 = rig.encoders(counts)
