@@ -49,16 +49,26 @@ pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
 pub fn derive_within(input: TokenStream, ops: u64) -> Result<Derived, syn::Error> {
     let (forms, tokens) = run(input, ops).map_err(|(_, e)| e)?;
     Ok(Derived {
-        text: forms.0,
-        latex: forms.1,
+        text: forms.text,
+        latex: forms.latex,
         rust: emit::pretty(&tokens),
         tokens,
-        ops: forms.2,
-        work: forms.3,
+        ops: forms.ops,
+        work: forms.work,
     })
 }
 
-type Forms = (String, String, Vec<(String, emit::rust::OpCount)>, u64);
+/// What a successful run derived besides the tokens.
+struct Forms {
+    /// The derived forms as plain text.
+    text: String,
+    /// The derived forms as LaTeX.
+    latex: String,
+    /// The operation count of every emitted method, by name.
+    ops: Vec<(String, emit::rust::OpCount)>,
+    /// The symbolic work the expansion spent (polynomial term operations).
+    work: u64,
+}
 type Failure = (Option<emit::Fallback>, syn::Error);
 
 // `syn::Error` is larger when proc-macro2 records line and column (the `furuta check` build).
@@ -115,5 +125,11 @@ fn run(input: TokenStream, limit: u64) -> Result<(Forms, TokenStream), Failure> 
         return Err(e);
     }
     let work = budget.used(limit);
-    Ok(((text, latex, ops, work), tokens))
+    let forms = Forms {
+        text,
+        latex,
+        ops,
+        work,
+    };
+    Ok((forms, tokens))
 }

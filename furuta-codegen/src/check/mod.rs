@@ -8,6 +8,7 @@
 
 mod definitions;
 mod inputs;
+pub mod lower;
 mod masses;
 mod names;
 mod params;
@@ -69,9 +70,7 @@ pub fn check(model: ast::Model, cx: &mut Diagnostics) -> Option<Checked> {
         params: &params,
         links: &links,
         known_manifold: &known_manifold,
-        link_syms: crate::mechanics::link_symbols(
-            &links.iter().map(|l| l.manifold).collect::<Vec<_>>(),
-        ),
+        link_syms: lower::link_symbols(&links.iter().map(|l| l.manifold).collect::<Vec<_>>()),
         defaults: params.iter().map(|p| p.default).collect(),
     };
     let mut masses = checker.masses(s.masses, cx);

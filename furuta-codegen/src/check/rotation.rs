@@ -5,9 +5,9 @@
 //! `|q_i|² − 1`, which their normal form decides exactly
 //! ([`crate::symbolic::passes::manifold::normal_form`]). No sampling, no tolerance.
 
+use super::lower::{hat, lower};
 use super::TExpr;
 use crate::errors::{msg, Diagnostics};
-use crate::mechanics::lower;
 use crate::parse::ast::Extent;
 use crate::symbolic::passes::manifold::{normal_form, LinkSyms};
 use crate::symbolic::poly::{PMat, Poly, Sym};
@@ -42,7 +42,7 @@ pub fn prove_rotation(
         }
     }
     // Orthonormal columns have det ±1; det R = (r1 × r2) · r3.
-    let cross = crate::mechanics::hat(&cols[0]).mul(&cols[1]);
+    let cross = hat(&cols[0]).mul(&cols[1]);
     let det = cross.dot(&cols[2]);
     if !normal_form(&det.sub(&Poly::int(1)), links).is_zero() {
         cx.error_at(extent, msg::axes_left_handed(body));

@@ -417,22 +417,22 @@ fn an_unknown_name_in_the_hat_map_is_one_error() {
 fn fixed_matrices_are_only_the_named_ones() {
     for f in super::FixedMatrix::ALL {
         assert_eq!(super::FixedMatrix::from_name(f.name()), Some(f));
-        let m = crate::mechanics::fixed(f);
+        let m = super::lower::fixed(f);
         assert_eq!((m.rows, m.cols), f.shape(), "{f:?}");
     }
     for n in ["E", "R", "s", "CS", ""] {
         assert_eq!(super::FixedMatrix::from_name(n), None, "{n}");
     }
     // Each matrix's entries, from the DSL's definitions: C = [e1 e2], D = [0 e3], S q ⊥ q.
-    let c = crate::mechanics::fixed(super::FixedMatrix::C);
-    let d = crate::mechanics::fixed(super::FixedMatrix::D);
-    let s = crate::mechanics::fixed(super::FixedMatrix::S);
+    let c = super::lower::fixed(super::FixedMatrix::C);
+    let d = super::lower::fixed(super::FixedMatrix::D);
+    let s = super::lower::fixed(super::FixedMatrix::S);
     let int = crate::symbolic::poly::Poly::int;
     assert_eq!(c.at(0, 0), &int(1));
     assert_eq!(c.at(1, 1), &int(1));
     assert_eq!(d.at(2, 1), &int(1));
     assert!(d.at(2, 0).is_zero() && d.at(0, 0).is_zero());
-    let q = crate::mechanics::link_symbols(&[super::Manifold::S1]);
+    let q = super::lower::link_symbols(&[super::Manifold::S1]);
     let qv = crate::symbolic::poly::PMat::column(
         q[0].q
             .iter()

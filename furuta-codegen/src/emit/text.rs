@@ -1,8 +1,8 @@
 //! The derived forms as plain text and as LaTeX.
 
 use super::names::Names;
+use crate::check::lower::lower;
 use crate::check::{Checked, Manifold, RotationKind};
-use crate::mechanics::lower;
 use crate::mechanics::Mechanics;
 use crate::symbolic::graph::{Graph, Id, Node};
 use crate::symbolic::passes::factor;

@@ -270,7 +270,7 @@ impl Interpreted {
         let force_jac = jacobian_of(&tau, &qds);
 
         // The solved system, as `bind_system` puts it into one graph, in the emitter's plan.
-        let plan = crate::emit::rust::solve::Plan::choose(&names, mech);
+        let plan = crate::emit::rust::choose_plan(&names, mech);
         let sol = plan.system(&mech.reduced);
         let vars: Vec<Sym> = qs.iter().chain(&qds).chain(&us).copied().collect();
         let (mut system, mut derivs) = (Vec::new(), Vec::new());

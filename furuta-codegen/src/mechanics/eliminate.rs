@@ -20,9 +20,9 @@
 //! stays symmetric. The entries multiplied out ([`Elimination::a`], `c`) are the same functions
 //! of the ambient variables as the emitted ones, so the Jacobians differentiate them. Whether the
 //! elimination is used is decided by the emitter, by operation count
-//! (`emit::rust::solve::Plan::choose`).
+//! (`emit::rust::choose_plan`).
 
-use super::lower::column;
+use super::calculus::column;
 use super::{Links, Reduced};
 use crate::check::Manifold;
 use crate::symbolic::poly::{fits_f64, Monomial, PMat, Poly, Sym};

@@ -1,6 +1,6 @@
 //! The generalised inputs `τ_i(q, q̇, u)`: torques, motors and viscous joint friction.
 
-use super::lower::column;
+use super::calculus::column;
 use super::{fixed, lower, Links};
 use crate::check::{Checked, FixedMatrix, Manifold};
 use crate::symbolic::passes::manifold::LinkSyms;

@@ -21,21 +21,21 @@
 //! inputs (`forces`), the equations and the reduced system (`reduce`); then the checks of
 //! `validate` (coefficients within `f64`, a mass matrix regular somewhere).
 
+mod calculus;
 mod eliminate;
 mod forces;
-mod lower;
 pub mod omega;
 mod reduce;
 mod validate;
 
+pub use crate::check::lower::{fixed, hat, link_symbols, lower};
 pub use eliminate::{Eliminated, Elimination, Entry};
-pub use lower::{fixed, hat, link_symbols, lower};
 
 use crate::check::{Checked, Manifold, RotationKind};
 use crate::errors::Diagnostics;
 use crate::symbolic::passes::manifold::{simplify, Identities, LinkSyms};
 use crate::symbolic::poly::{Coeff, PMat, Poly, Sym};
-use lower::{column, gradient, time_derivative};
+use calculus::{column, gradient, time_derivative};
 
 /// The derived mechanics of a model.
 pub struct Mechanics {

@@ -1,7 +1,7 @@
 //! The reduced system of the forward dynamics: `A w = c` with `q̈_i = B_i w_i − |q̇_i|² q_i`
 //! (see the module documentation of [`super`]).
 
-use super::lower::column;
+use super::calculus::column;
 use super::{fixed, hat, Links, Reduced};
 use crate::check::{FixedMatrix, Manifold};
 use crate::symbolic::poly::{Coeff, PMat, Poly};

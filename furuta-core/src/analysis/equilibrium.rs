@@ -71,13 +71,6 @@ pub struct Equilibrium<const NQ: usize> {
     pub accel: f64,
 }
 
-/// The largest `|ξ̈|` a rest point may have and still count as an equilibrium: `1e-9 ‖∂ξ̈/∂ξ‖`,
-/// the acceleration of a configuration 1e-9 rad away from one (plus 1e-12 for models without
-/// restoring forces).
-pub(crate) fn tolerance<const NQ: usize, const NU: usize>(lin: &Linearization<NQ, NU>) -> f64 {
-    1e-9 * lin.a21().norm() + 1e-12
-}
-
 impl<const NQ: usize> Equilibrium<NQ> {
     /// The rest equilibrium of lowest potential energy.
     ///
@@ -142,7 +135,7 @@ where
     let accel = model
         .forward_dynamics(&q, &SVector::zeros(), &SVector::zeros())
         .norm();
-    let tol = tolerance(&lin);
+    let tol = lin.rest_tolerance();
     if accel.is_nan() || accel > tol {
         return Err(AnalysisError::NotAnEquilibrium {
             accel,
@@ -345,7 +338,7 @@ where
         };
         let d = lin.dim();
         let acc = lin.drift.rows(d, d).into_owned();
-        if acc.norm() <= 1e-3 * tolerance(&lin) {
+        if acc.norm() <= 1e-3 * lin.rest_tolerance() {
             break;
         }
         let a21 = lin.a21();

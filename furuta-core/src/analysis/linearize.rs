@@ -166,6 +166,13 @@ impl<const NQ: usize, const NU: usize> Linearization<NQ, NU> {
         self.a.view((d, 0), (d, d)).into_owned()
     }
 
+    /// The largest `|ξ̈|` a rest point may have and still count as an equilibrium:
+    /// `1e-9 ‖∂ξ̈/∂ξ‖`, the acceleration of a configuration 1e-9 rad away from one (plus 1e-12
+    /// for models without restoring forces).
+    pub(crate) fn rest_tolerance(&self) -> f64 {
+        1e-9 * self.a21().norm() + 1e-12
+    }
+
     /// The second-order form `M ξ̈ + D ξ̇ + K ξ = B u` (`K = −M ∂ξ̈/∂ξ`, `D = −M ∂ξ̈/∂ξ̇`,
     /// `B = M ∂ξ̈/∂u`).
     ///
@@ -176,7 +183,7 @@ impl<const NQ: usize, const NU: usize> Linearization<NQ, NU> {
         let d = self.dim();
         let velocity = self.drift.rows(0, d).norm();
         let accel = self.drift.rows(d, d).norm();
-        if velocity > 0.0 || accel > super::equilibrium::tolerance(self) {
+        if velocity > 0.0 || accel > self.rest_tolerance() {
             return Err(AnalysisError::NotAtRest { velocity, accel });
         }
         let m = &self.mass;

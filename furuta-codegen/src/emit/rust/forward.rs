@@ -19,7 +19,7 @@ pub(super) fn forward_in(ctx: &EmitCtx, b: Body, names: &Names, mech: &Mechanics
     if super::looped::looped(mech) {
         return super::looped::forward_in(ctx, b, names, mech);
     }
-    forward_with(ctx, b, names, mech, &Plan::choose(names, mech))
+    forward_with(ctx, b, names, mech, &choose_plan(names, mech))
 }
 
 /// `forward_dynamics` emitted into a given body with a given plan: the solved system, its
@@ -40,7 +40,7 @@ pub(super) fn forward_with(
     let outs = accelerations(&mut b, mech, &ids, &sys.speeds, &w);
     let (body, ops) = b.finish(ctx);
     let ret = from_entries(ctx, ctx.nq, 1, outs);
-    let inline = super::methods::inline_attr("forward_dynamics", &ops);
+    let inline = super::inline::inline_attr("forward_dynamics", &ops);
     Method {
         name: "forward_dynamics".into(),
         tokens: quote! {
@@ -58,5 +58,31 @@ pub(super) fn forward_with(
             }
         },
         ops,
+    }
+}
+
+/// The solve plan of a model: its `μ I` blocks are eliminated when the model has a candidate
+/// elimination that leaves one unknown to solve for and it makes the forward dynamics
+/// shorter (fewer counted operations than the plain solve). The one place where this is
+/// decided.
+pub(crate) fn choose_plan(names: &Names, mech: &Mechanics) -> Plan {
+    let full = Plan::full(&mech.reduced);
+    // A kept system of more than one unknown is not tried: its entries' products expand
+    // into polynomials that the Jacobians' graph shares differently from the forward
+    // dynamics' (an inlined square `a * b * b` against a shared `a * _t`), so the two
+    // methods' `q̈` would differ in the last bit.
+    let Some(elim) = Plan::eliminated(&mech.reduced).filter(|p| p.kept.len() <= 1) else {
+        return full;
+    };
+    let ctx = EmitCtx::of(quote!(::furuta_core), mech);
+    let ops = |plan: &Plan| {
+        forward_with(&ctx, Body::new(names), names, mech, plan)
+            .ops
+            .total()
+    };
+    if ops(&elim) < ops(&full) {
+        elim
+    } else {
+        full
     }
 }

@@ -9,10 +9,11 @@
 //! zeros are skipped.
 
 use super::body::Body;
+use super::derivatives::{rate_variables, variables, Derivatives, Var};
 use super::reduced::{
     accelerations, bind_system, link_idents, reduced_offsets, tangent_map, System,
 };
-use super::solve::{signed_sum, sum_into, Factors, Plan, Solved};
+use super::solve::{signed_sum, sum_into, Factors, Plan};
 use super::{from_entries, vec_ty, EmitCtx, Method};
 use crate::check::Manifold;
 use crate::emit::names::Names;
@@ -22,163 +23,6 @@ use crate::symbolic::poly::{Coeff, Poly, Sym};
 use num_traits::One;
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
-
-/// One variable the Jacobians differentiate by: a symbol, the tag of its locals, and where its
-/// column is (`Q`/`Qd`: ambient index; `Input`: input index).
-pub(super) struct Var {
-    pub(super) sym: Sym,
-    tag: String,
-    col: usize,
-}
-
-impl Var {
-    /// The tag without its trailing `_`, for the names of single locals.
-    fn short(&self) -> &str {
-        self.tag.trim_end_matches('_')
-    }
-}
-
-/// The variables in column order: every `q`, every `q̇`, every input.
-pub(super) fn variables(ctx: &EmitCtx, mech: &Mechanics, nu: usize) -> Vec<Var> {
-    let mut vars: Vec<Var> = Vec::new();
-    for (prefix, velocity) in [("q", false), ("qd", true)] {
-        for (l, link) in mech.links.iter().enumerate() {
-            let syms = if velocity { &link.qd } else { &link.q };
-            for (k, &s) in syms.iter().enumerate() {
-                let col = ctx.offsets[l] + k;
-                vars.push(Var {
-                    sym: s,
-                    tag: format!("{prefix}{col}_"),
-                    col,
-                });
-            }
-        }
-    }
-    for k in 0..nu {
-        vars.push(Var {
-            sym: Sym::Input(k as u16),
-            tag: format!("u{k}_"),
-            col: k,
-        });
-    }
-    vars
-}
-
-/// The tangential rates `ω_l` the reduced system is written in, as variables of their own
-/// (no column: their responses enter the columns of `q_l` and `q̇_l` by the chain rule).
-fn rate_variables(mech: &Mechanics) -> Vec<Var> {
-    (0..mech.links.len())
-        .filter(|&l| mech.omega[l])
-        .map(|l| Var {
-            sym: Sym::W(l as u16),
-            tag: format!("om{l}_"),
-            col: l,
-        })
-        .collect()
-}
-
-/// Per variable, the nonzero `∂ĉ_i/∂x` and `∂â_ij/∂x` (`j ≤ i`) of the solved system, and
-/// those of the back substitution, as indices into `polys`.
-pub(super) struct Derivatives {
-    pub(super) polys: Vec<Poly>,
-    /// `dc[v][i]`: `∂ĉ_i/∂x_v`, `None` when zero.
-    pub(super) dc: Vec<Vec<Option<usize>>>,
-    /// `da[v]`: the nonzero `(i, j, ∂â_ij/∂x_v)`.
-    pub(super) da: Vec<Vec<(usize, usize, usize)>>,
-    /// `bc[v][b][t]`: `∂c_k/∂x_v` of row `t` of eliminated block `b`.
-    bc: Vec<Vec<Vec<Option<usize>>>>,
-    /// `ba[v]`: the nonzero `(b, t, r, ∂A_k,r/∂x_v)` of the eliminated blocks.
-    ba: Vec<Vec<(usize, usize, usize, usize)>>,
-}
-
-impl Derivatives {
-    pub(super) fn new(sol: &Solved, vars: &[Var]) -> Self {
-        let r = sol;
-        let n = r.a.rows;
-        let mut d = Derivatives {
-            polys: Vec::new(),
-            dc: Vec::new(),
-            da: Vec::new(),
-            bc: Vec::new(),
-            ba: Vec::new(),
-        };
-        for v in vars {
-            let mut bc = Vec::new();
-            let mut ba = Vec::new();
-            for (bi, (_, rows, cs)) in sol.back.iter().enumerate() {
-                let mut bct = Vec::new();
-                for (t, (row, ct)) in rows.iter().zip(cs).enumerate() {
-                    let p = ct.diff(v.sym);
-                    bct.push((!p.is_zero()).then(|| {
-                        d.polys.push(p);
-                        d.polys.len() - 1
-                    }));
-                    for (k, a) in row.iter().enumerate() {
-                        let p = a.diff(v.sym);
-                        if !p.is_zero() {
-                            d.polys.push(p);
-                            ba.push((bi, t, k, d.polys.len() - 1));
-                        }
-                    }
-                }
-                bc.push(bct);
-            }
-            d.bc.push(bc);
-            d.ba.push(ba);
-            let mut dci = Vec::with_capacity(n);
-            for i in 0..n {
-                // Explicit: the part through ω_l is added by the chain rule (`Jac::chain`).
-                let p = r.c.at(i, 0).diff(v.sym);
-                dci.push((!p.is_zero()).then(|| {
-                    d.polys.push(p);
-                    d.polys.len() - 1
-                }));
-            }
-            let mut dai = Vec::new();
-            for i in 0..n {
-                for j in 0..=i {
-                    let p = r.a.at(i, j).diff(v.sym);
-                    if !p.is_zero() {
-                        d.polys.push(p);
-                        dai.push((i, j, d.polys.len() - 1));
-                    }
-                }
-            }
-            d.dc.push(dci);
-            d.da.push(dai);
-        }
-        d
-    }
-
-    /// Whether variable `v` enters the back substitution of an eliminated block directly.
-    fn in_back(&self, v: usize) -> bool {
-        !self.ba[v].is_empty() || self.bc[v].iter().flatten().any(Option::is_some)
-    }
-
-    /// For each `j`, how many variables have a right-hand side whose single structural nonzero
-    /// is entry `j` (given which entries of the solution `w` are nonzero) and do not enter the
-    /// back substitution.
-    fn single_patterns(&self, w: &[Option<TokenStream>]) -> Vec<usize> {
-        let n = w.len();
-        let mut single = vec![0usize; n];
-        for (v, (dc, da)) in self.dc.iter().zip(&self.da).enumerate() {
-            if self.in_back(v) {
-                continue;
-            }
-            let mut nz: Vec<bool> = dc.iter().map(Option::is_some).collect();
-            for &(i, j, _) in da {
-                nz[i] |= w[j].is_some();
-                if i != j {
-                    nz[j] |= w[i].is_some();
-                }
-            }
-            if let [j] = (0..n).filter(|&i| nz[i]).collect::<Vec<_>>().as_slice() {
-                single[*j] += 1;
-            }
-        }
-        single
-    }
-}
 
 /// An entry of a Jacobian, `None` when structurally zero.
 type Entries = Vec<Vec<Option<TokenStream>>>;
@@ -538,7 +382,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let mut vars = variables(ctx, mech, nu);
     let ncols = vars.len();
     vars.extend(rate_variables(mech));
-    let plan = Plan::choose(names, mech);
+    let plan = super::forward::choose_plan(names, mech);
     let d = Derivatives::new(&plan.system(&mech.reduced), &vars);
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
@@ -594,7 +438,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let ret_u = from_entries(ctx, nq, nu, flat(jac.ju));
     let (body, ops) = jac.b.finish(ctx);
     let (vq, vu, krate) = (vec_ty(ctx, nq), vec_ty(ctx, nu), &ctx.krate);
-    let inline = super::methods::inline_attr("forward_dynamics_jacobians", &ops);
+    let inline = super::inline::inline_attr("forward_dynamics_jacobians", &ops);
     Method {
         name: "forward_dynamics_jacobians".into(),
         tokens: quote! {

@@ -12,7 +12,7 @@
 //! looped methods run on every scalar and lane type the unrolled ones run on.
 
 use super::body::Body;
-use super::jacobians::{variables, Derivatives};
+use super::derivatives::{variables, Derivatives};
 use super::reduced::{accelerations, bind_system, link_idents, reduced_offsets, tangent_map};
 use super::solve::Plan;
 use super::{from_entries, mat_ty, vec_ty, EmitCtx, Method};

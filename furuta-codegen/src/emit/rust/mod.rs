@@ -8,7 +8,9 @@
 //! instead ([`looped`]); [`methods`] assembles every method of the generated `impl`.
 
 pub mod body;
+mod derivatives;
 mod forward;
+mod inline;
 mod jacobians;
 mod looped;
 pub mod methods;
@@ -17,6 +19,7 @@ mod reduced;
 pub(crate) mod solve;
 
 pub use body::{Body, OpCount};
+pub(crate) use forward::choose_plan;
 pub use looped::LOOP_THRESHOLD;
 pub use methods::methods;
 pub use reduced::system_ops;

@@ -5,9 +5,7 @@
 //! order.
 
 use super::body::{const_name, Body};
-use super::EmitCtx;
-use crate::emit::names::Names;
-use crate::mechanics::{Entry, Mechanics, Reduced};
+use crate::mechanics::{Entry, Reduced};
 use crate::symbolic::poly::{Coeff, PMat, Poly};
 use num_traits::One;
 use proc_macro2::TokenStream;
@@ -372,32 +370,6 @@ impl Plan {
             blocks,
             &pattern(&e.a),
         ))
-    }
-
-    /// The plan of a model: its `μ I` blocks are eliminated when the model has a candidate
-    /// elimination that leaves one unknown to solve for and it makes the forward dynamics
-    /// shorter (fewer counted operations than the plain solve). The one place where this is
-    /// decided.
-    pub(crate) fn choose(names: &Names, mech: &Mechanics) -> Plan {
-        let full = Plan::full(&mech.reduced);
-        // A kept system of more than one unknown is not tried: its entries' products expand
-        // into polynomials that the Jacobians' graph shares differently from the forward
-        // dynamics' (an inlined square `a * b * b` against a shared `a * _t`), so the two
-        // methods' `q̈` would differ in the last bit.
-        let Some(elim) = Plan::eliminated(&mech.reduced).filter(|p| p.kept.len() <= 1) else {
-            return full;
-        };
-        let ctx = EmitCtx::of(quote!(::furuta_core), mech);
-        let ops = |plan: &Plan| {
-            super::forward::forward_with(&ctx, Body::new(names), names, mech, plan)
-                .ops
-                .total()
-        };
-        if ops(&elim) < ops(&full) {
-            elim
-        } else {
-            full
-        }
     }
 
     /// Whether blocks are eliminated.

@@ -1,6 +1,7 @@
-//! Lowering typed expressions to matrices of polynomials, and the calculus on them.
+//! Lowering typed expressions to matrices of polynomials: the checker's proofs (rotation.rs)
+//! and every later stage read the checked model's expressions through these functions.
 
-use crate::check::{FixedMatrix, Manifold, TExpr};
+use super::{FixedMatrix, Manifold, TExpr};
 use crate::parse::ast::BinOp;
 use crate::symbolic::passes::manifold::LinkSyms;
 use crate::symbolic::poly::{PMat, Poly, Sym};
@@ -69,28 +70,6 @@ pub fn lower(e: &TExpr, links: &[LinkSyms]) -> PMat {
             }
         }
     }
-}
-
-pub(super) fn column(syms: &[Sym]) -> PMat {
-    PMat::column(syms.iter().map(|&s| Poly::sym(s)).collect())
-}
-
-pub(super) fn gradient(p: &Poly, syms: &[Sym]) -> PMat {
-    PMat::column(syms.iter().map(|&s| p.diff(s)).collect())
-}
-
-/// Time derivative along the motion of a function of `q` and `q̇` (`q̈` not allowed).
-pub(super) fn time_derivative(p: &Poly, links: &[LinkSyms]) -> Poly {
-    let mut out = Poly::zero();
-    for l in links {
-        for (k, &s) in l.q.iter().enumerate() {
-            let d = p.diff(s);
-            if !d.is_zero() {
-                out = out.add(&d.mul(&Poly::sym(l.qd[k])));
-            }
-        }
-    }
-    out
 }
 
 /// The symbols of each link's components and velocities, for links on these manifolds.
