@@ -70,7 +70,7 @@ impl Visitor for Check {
         let (mut y, mut pi) = (vec![0.0; NQ * np], vec![0.0; np]);
         for trial in 0..200 {
             // Parameters within ±50 % of the defaults (kinds keep their sign).
-            let mut m = model;
+            let mut m = model.clone();
             for i in 0..M::PARAMETERS.len() {
                 let v = model.parameter(i).unwrap_or(0.0);
                 m.set_parameter(i, v * rng.range(0.5, 1.5));
@@ -82,7 +82,11 @@ impl Visitor for Check {
                     .iter()
                     .map(|&(i, x)| m.parameter(i).unwrap_or(0.0).powi(x))
                     .product();
-                assert!((v - pi[k]).abs() <= 1e-14 * v.abs(), "{name}: {}", M::PRODUCTS[k]);
+                assert!(
+                    (v - pi[k]).abs() <= 1e-14 * v.abs(),
+                    "{name}: {}",
+                    M::PRODUCTS[k]
+                );
             }
             let (q, qd, qdd_random) = random_state::<NQ>(&mut rng, M::MANIFOLDS);
             let u = SVector::<f64, NU>::from_fn(|_, _| rng.range(-2.0, 2.0));
@@ -90,10 +94,14 @@ impl Visitor for Check {
             for qdd in [qdd_random, on_motion] {
                 m.regressor_into(&q, &qd, &qdd, &u, &mut y);
                 let yp = DMatrix::from_column_slice(NQ, np, &y) * DVector::from_column_slice(&pi);
-                let want = m.residual(&q, &qd, &qdd, &u) - constraint_part(M::MANIFOLDS, &q, &qd, &qdd);
+                let want =
+                    m.residual(&q, &qd, &qdd, &u) - constraint_part(M::MANIFOLDS, &q, &qd, &qdd);
                 let scale = 1.0 + want.norm();
                 let err = (yp - DVector::from_column_slice(want.as_slice())).norm();
-                assert!(err < 1e-13 * scale, "{name}, trial {trial}: |Yπ − r| = {err:e}");
+                assert!(
+                    err < 1e-13 * scale,
+                    "{name}, trial {trial}: |Yπ − r| = {err:e}"
+                );
             }
         }
     }
@@ -116,4 +124,56 @@ fn the_lab_products_include_friction_motor_and_coupling() {
     }
     let c = furuta::models::Conventional::<f64>::REGRESSOR_PRODUCTS;
     assert!(c.contains(&"1"), "the torque's product: {c:?}");
+}
+
+/// The base parameters fold the dependent products exactly: on states other than those the QR
+/// saw, `Σ_j Y_bj β_j = Y π` for parameters other than those it was computed with.
+struct BaseCheck;
+
+impl Visitor for BaseCheck {
+    type Output = ();
+    fn visit<M, const NQ: usize, const NU: usize>(self, name: &'static str, model: M)
+    where
+        M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU> + Regressor<NQ, NU> + Send + Sync,
+    {
+        let basis = furuta::identify::base_parameters(&model);
+        let params = basis.parameters(M::PRODUCTS);
+        println!(
+            "{name}: {} products, {} base parameters",
+            M::PRODUCTS.len(),
+            params.len()
+        );
+        for p in &params {
+            println!("  {}", p.name);
+        }
+        let mut rng = Rng::new(99);
+        let np = M::PRODUCTS.len();
+        let (mut y, mut pi) = (vec![0.0; NQ * np], vec![0.0; np]);
+        for _ in 0..50 {
+            let mut m = model.clone();
+            for i in 0..M::PARAMETERS.len() {
+                let v = model.parameter(i).unwrap_or(0.0);
+                m.set_parameter(i, v * rng.range(0.5, 1.5) + 0.01 * rng.unit());
+            }
+            m.products_into(&mut pi);
+            let (q, qd, qdd) = random_state::<NQ>(&mut rng, M::MANIFOLDS);
+            let u = SVector::<f64, NU>::from_fn(|_, _| rng.range(-2.0, 2.0));
+            m.regressor_into(&q, &qd, &qdd, &u, &mut y);
+            let y = DMatrix::from_column_slice(NQ, np, &y);
+            let full = &y * DVector::from_column_slice(&pi);
+            let mut folded = DVector::zeros(NQ);
+            for (p, &b) in params.iter().zip(&basis.base) {
+                folded += y.column(b) * p.value(&pi);
+            }
+            let err = (&full - &folded).norm();
+            assert!(err < 1e-11 * (1.0 + full.norm()), "{name}: {err:e}");
+        }
+    }
+}
+
+#[test]
+fn base_parameters_fold_the_dependent_products_on_every_shipped_model() {
+    for e in furuta::models::MODELS {
+        visit(e.name, BaseCheck).expect("a shipped model");
+    }
 }

@@ -54,8 +54,8 @@ pub mod state;
 pub use integrate::{
     Diagnostics, DormandPrince, FixedStep, IntegrateError, Integrator, Lgvi, Rk4, Run,
 };
-pub use model::{Jacobians, Manifold, Model, OpCount, ParameterInfo, ParameterKind};
 pub use model::Regressor;
+pub use model::{Jacobians, Manifold, Model, OpCount, ParameterInfo, ParameterKind};
 pub use nalgebra;
 pub use scalar::WithScalar;
 pub use state::{

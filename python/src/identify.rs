@@ -34,7 +34,11 @@ impl Visitor for Job<'_> {
     type Output = Result<Report, String>;
     fn visit<M, const NQ: usize, const NU: usize>(self, _: &'static str, m: M) -> Self::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU> + Regressor<NQ, NU> + Send + Sync,
+        M: furuta::Model<NQ, NU, Scalar = f64>
+            + WithScalar<NQ, NU>
+            + Regressor<NQ, NU>
+            + Send
+            + Sync,
     {
         let n = self.t.len();
         let s1 = M::MANIFOLDS.iter().all(|x| *x == Manifold::S1);
@@ -44,11 +48,18 @@ impl Visitor for Job<'_> {
             return Err(format!(
                 "q has {} values for {n} times; give one row of {NQ} ambient components per time{}",
                 self.q.len(),
-                if s1 { format!(" (or {} link angles)", M::MANIFOLDS.len()) } else { String::new() }
+                if s1 {
+                    format!(" (or {} link angles)", M::MANIFOLDS.len())
+                } else {
+                    String::new()
+                }
             ));
         }
         if self.u.len() != n * NU {
-            return Err(format!("u has {} values for {n} times; give {NU} per time", self.u.len()));
+            return Err(format!(
+                "u has {} values for {n} times; give {NU} per time",
+                self.u.len()
+            ));
         }
         let mut rec = Recording::<NQ, NU>::default();
         for k in 0..n {
@@ -76,7 +87,12 @@ impl Visitor for Job<'_> {
             params: M::PARAMETERS
                 .iter()
                 .enumerate()
-                .map(|(i, p)| (p.name.to_string(), fit.model.parameter(i).unwrap_or(f64::NAN)))
+                .map(|(i, p)| {
+                    (
+                        p.name.to_string(),
+                        fit.model.parameter(i).unwrap_or(f64::NAN),
+                    )
+                })
                 .collect(),
         })
     }
@@ -115,11 +131,19 @@ pub fn run<'py>(
     let options = Options {
         known: known_list,
         fit,
-        smoothing: Smoothing { window: smoothing.0, order: smoothing.1 },
+        smoothing: Smoothing {
+            window: smoothing.0,
+            order: smoothing.1,
+        },
         refine,
         ..Options::default()
     };
-    let job = Job { t: &t, q: &q, u: &u, options };
+    let job = Job {
+        t: &t,
+        q: &q,
+        u: &u,
+        options,
+    };
     let report = detached(py, || model.visit(job))?.map_err(value_error)?;
     to_dict(py, report)
 }

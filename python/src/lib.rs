@@ -669,7 +669,10 @@ impl Model {
             }
         }
         let values = self.visit(SetParameters(given)).map_err(value_error)?;
-        Ok(Model { info: self.info, values })
+        Ok(Model {
+            info: self.info,
+            values,
+        })
     }
 
     /// Integrates from `(q0, qdot0)` with `integrator` (`"lgvi"`, `"rk4"` or `"dopri"`) for

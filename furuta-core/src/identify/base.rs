@@ -59,7 +59,10 @@ pub fn basis(y: &DMatrix<f64>, scale: &[f64]) -> Basis {
         .iter()
         .take_while(|&&d| top > 0.0 && d > RANK_TOLERANCE * top)
         .count();
-    let profile = diag.iter().map(|d| if top > 0.0 { d / top } else { 0.0 }).collect();
+    let profile = diag
+        .iter()
+        .map(|d| if top > 0.0 { d / top } else { 0.0 })
+        .collect();
     let (base, dependent) = (perm[..rank].to_vec(), perm[rank..].to_vec());
     // R11 K̃ = R12 on the scaled columns, then K = diag(s_b) K̃ diag(1/s_d).
     let r11 = r.view((0, 0), (rank, rank)).into_owned();
@@ -67,6 +70,12 @@ pub fn basis(y: &DMatrix<f64>, scale: &[f64]) -> Basis {
     let mut k = r11
         .solve_upper_triangular(&r12)
         .unwrap_or_else(|| DMatrix::zeros(rank, n - rank));
+    // Round-off on the scaled (dimensionless) columns is no dependence.
+    k.iter_mut().for_each(|x| {
+        if x.abs() < 1e-10 {
+            *x = 0.0;
+        }
+    });
     let sc = |j: usize| {
         let s = scale[j];
         if s == 0.0 || !s.is_finite() {
@@ -77,15 +86,9 @@ pub fn basis(y: &DMatrix<f64>, scale: &[f64]) -> Basis {
     };
     for (a, &b) in base.iter().enumerate() {
         for (c, &d) in dependent.iter().enumerate() {
-            k[(a, c)] *= sc(d) / sc(b);
+            k[(a, c)] *= sc(b) / sc(d);
         }
     }
-    // Round-off below the tolerance is no dependence.
-    k.iter_mut().for_each(|x| {
-        if x.abs() < 1e-10 {
-            *x = 0.0;
-        }
-    });
     Basis {
         base,
         dependent,
@@ -181,10 +184,15 @@ mod tests {
     fn a_repeated_column_is_folded_into_its_base() {
         // Columns: a, b, 2a − b, c (rank 3).
         let y = DMatrix::from_fn(8, 4, |i, j| {
-            let (a, b, c) = ((i as f64).sin(), (i as f64 * 0.7).cos(), (i as f64 * 1.3).sin().powi(2));
+            let (a, b, c) = (
+                (i as f64).sin(),
+                (i as f64 * 0.7).cos(),
+                (i as f64 * 1.3).sin().powi(2),
+            );
             [a, b, 2.0 * a - b, c][j]
         });
-        let basis = basis(&y, &[1.0; 4]);
+        // Scales far from 1, as products' values are: the folding must not depend on them.
+        let basis = basis(&y, &[1e-4, 3.0, 2e-3, 1e2]);
         assert_eq!(basis.rank(), 3);
         let names = ["a", "b", "d", "c"];
         let ps = basis.parameters(&names);

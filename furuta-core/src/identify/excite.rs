@@ -35,7 +35,10 @@ impl Excitation {
     pub fn check(&self) -> Result<(), String> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !positive(self.u_max) {
-            return Err(format!("the input limit must be positive, not {}", self.u_max));
+            return Err(format!(
+                "the input limit must be positive, not {}",
+                self.u_max
+            ));
         }
         if !positive(self.t_end) || !positive(self.rate) {
             return Err(format!(
@@ -110,7 +113,13 @@ impl Excitation {
             .collect();
         let peak = raw.iter().fold(0.0f64, |a, b| a.max(b.abs()));
         raw.into_iter()
-            .map(|x| if peak > 0.0 { self.u_max * x / peak } else { 0.0 })
+            .map(|x| {
+                if peak > 0.0 {
+                    self.u_max * x / peak
+                } else {
+                    0.0
+                }
+            })
             .collect()
     }
 
@@ -133,7 +142,14 @@ mod tests {
     #[test]
     fn signals_respect_the_limit_and_reach_it() {
         for kind in [Kind::Multisine, Kind::Chirp] {
-            let e = Excitation { kind, u_max: 3.0, t_end: 10.0, rate: 500.0, f_low: 0.2, f_high: 5.0 };
+            let e = Excitation {
+                kind,
+                u_max: 3.0,
+                t_end: 10.0,
+                rate: 500.0,
+                f_low: 0.2,
+                f_high: 5.0,
+            };
             e.check().unwrap();
             let (t, u) = e.samples(2);
             assert_eq!(t.len(), 5001);

@@ -4,8 +4,8 @@ use nalgebra::{DMatrix, DVector, SVector};
 
 use super::output::{levenberg_marquardt, Problem, Unknown};
 use super::{
-    base_parameters, combination, null_space, products, stacked, Estimate, IdentifyError,
-    Identified, Options, Recording, Smoothing,
+    base_parameters, combination, null_space, products, stacked, Estimate, Identified,
+    IdentifyError, Options, Recording, Smoothing,
 };
 use crate::model::{Manifold, Model, Regressor};
 use crate::scalar::WithScalar;
@@ -36,7 +36,9 @@ where
             return Err(IdentifyError::Conflict(n.clone()));
         }
         if !v.is_finite() {
-            return Err(IdentifyError::Data(format!("the known value of {n} is not finite")));
+            return Err(IdentifyError::Data(format!(
+                "the known value of {n} is not finite"
+            )));
         }
         m.set_parameter(i, *v);
         known.push(i);
@@ -119,7 +121,13 @@ where
             None => 0.0,
             Some(&(_, x)) => e
                 .iter()
-                .map(|&(i, y)| if i == fit[j] { f64::from(x) * p(i).powi(y - 1) } else { p(i).powi(y) })
+                .map(|&(i, y)| {
+                    if i == fit[j] {
+                        f64::from(x) * p(i).powi(y - 1)
+                    } else {
+                        p(i).powi(y)
+                    }
+                })
                 .product(),
         }
     })
@@ -181,7 +189,10 @@ where
     let mut names = Vec::new();
     for (c, &nm) in norms.iter().enumerate() {
         if nm == 0.0 {
-            names.push(format!("{} (it does not enter the recorded motion)", M::PARAMETERS[fit[c]].name));
+            names.push(format!(
+                "{} (it does not enter the recorded motion)",
+                M::PARAMETERS[fit[c]].name
+            ));
         }
     }
     if !names.is_empty() {
@@ -248,7 +259,11 @@ where
 fn condition(j: &DMatrix<f64>) -> f64 {
     let scaled = DMatrix::from_fn(j.nrows(), j.ncols(), |a, b| {
         let n = j.column(b).norm();
-        if n > 0.0 { j[(a, b)] / n } else { 0.0 }
+        if n > 0.0 {
+            j[(a, b)] / n
+        } else {
+            0.0
+        }
     });
     let s = scaled.singular_values();
     s.max() / s.min()
@@ -326,7 +341,10 @@ where
     M: Regressor<NQ, NU> + WithScalar<NQ, NU>,
 {
     rec.check(M::MANIFOLDS)?;
-    options.smoothing.check(rec.t.len()).map_err(IdentifyError::Data)?;
+    options
+        .smoothing
+        .check(rec.t.len())
+        .map_err(IdentifyError::Data)?;
     let (m0, fit) = resolve(model, options)?;
     let sm = smooth(rec, M::MANIFOLDS, &options.smoothing);
     let half = options.smoothing.window / 2;
@@ -335,14 +353,24 @@ where
     let m1 = stage_one(&m0, &fit, &r);
     let res1 = &r * DVector::from_vec(products(&m1));
     let rms_equation = res1.norm() / (rows as f64).sqrt();
-    let stage_one: Vec<f64> = fit.iter().map(|&i| m1.parameter(i).unwrap_or(0.0)).collect();
+    let stage_one: Vec<f64> = fit
+        .iter()
+        .map(|&i| m1.parameter(i).unwrap_or(0.0))
+        .collect();
     let (model_out, j, resid, iterations) = if options.refine {
         refine(&m1, &fit, rec, &sm, options)
     } else {
         let j = &r * product_jacobian(&m1, &fit);
         (m1, j, res1, 0)
     };
-    Ok(finish(model_out, &fit, stage_one, (&j, &resid), iterations, rms_equation))
+    Ok(finish(
+        model_out,
+        &fit,
+        stage_one,
+        (&j, &resid),
+        iterations,
+        rms_equation,
+    ))
 }
 
 /// Stage two; returns the model, the Jacobian and residual of the fitted parameters'
@@ -421,7 +449,11 @@ where
         base,
         rms: r.norm() / (r.len() as f64).sqrt(),
         rms_equation,
-        unidentifiable: basis.dependent.iter().map(|&k| M::PRODUCTS[k].to_string()).collect(),
+        unidentifiable: basis
+            .dependent
+            .iter()
+            .map(|&k| M::PRODUCTS[k].to_string())
+            .collect(),
         iterations,
     }
 }

@@ -24,8 +24,9 @@
 //!
 //! ```
 //! use furuta_core::identify::{identify, Options, Recording};
+//! use furuta_core::integrate::{FixedStep, Rk4};
 //! use furuta_core::nalgebra::{SVector, Vector4};
-//! use furuta_core::Model;
+//! use furuta_core::state::State;
 //! furuta_core::pendulum! {
 //!     /// A pendulum on a turning arm, with friction.
 //!     pub model Arm {
@@ -41,22 +42,15 @@
 //!         torques { u on q1 }
 //!     }
 //! }
-//! // A recording of the true rig (m2 = 0.12, b = 0.02): 2 s at 200 Hz.
+//! // A recording of the true rig (m2 = 0.12, b = 0.02): 2 s at 200 Hz, the input held.
 //! let truth = Arm { m2: 0.12, b: 0.02, ..Arm::default() };
 //! let mut rec = Recording::default();
-//! let (mut q, mut qd) = (Vector4::new(1.0, 0.0, 0.0, -1.0), Vector4::zeros());
+//! let mut s = State::for_model(&truth, Vector4::new(1.0, 0.0, 0.0, -1.0), Vector4::zeros()).unwrap();
 //! for k in 0..400 {
 //!     let t = k as f64 * 0.005;
 //!     let u = SVector::<f64, 1>::new(0.3 * (7.0 * t).sin() + 0.2 * (3.1 * t).cos());
-//!     rec.push(t, q, u);
-//!     for _ in 0..5 {
-//!         let a = truth.forward_dynamics(&q, &qd, &u);
-//!         qd += a * 0.001;
-//!         q += qd * 0.001;
-//!         let (n1, n2) = (q.fixed_rows::<2>(0).norm(), q.fixed_rows::<2>(2).norm());
-//!         q.fixed_rows_mut::<2>(0).unscale_mut(n1);
-//!         q.fixed_rows_mut::<2>(2).unscale_mut(n2);
-//!     }
+//!     rec.push(t, *s.q(), u);
+//!     s = Rk4::new(0.001).integrate_steps(&truth, &s, t, 5, |_, _, _| u, |_, _| {}).unwrap().state;
 //! }
 //! let options = Options { fit: Some(vec!["m2".into(), "b".into()]), ..Options::default() };
 //! let fit = identify(&Arm::default(), &rec, &options).unwrap();
@@ -111,8 +105,16 @@ impl<const NQ: usize, const NU: usize> Recording<NQ, NU> {
             ));
         }
         for k in 0..self.t.len() {
-            if !self.t[k].is_finite() || self.q[k].iter().chain(self.u[k].iter()).any(|x| !x.is_finite()) {
-                return bad(format!("sample {k} (t = {}) has a value that is not finite", self.t[k]));
+            if !self.t[k].is_finite()
+                || self.q[k]
+                    .iter()
+                    .chain(self.u[k].iter())
+                    .any(|x| !x.is_finite())
+            {
+                return bad(format!(
+                    "sample {k} (t = {}) has a value that is not finite",
+                    self.t[k]
+                ));
             }
             if k > 0 && self.t[k] <= self.t[k - 1] {
                 return bad(format!(
@@ -204,7 +206,10 @@ impl fmt::Display for IdentifyError {
                 parameters.join(", ")
             ),
             IdentifyError::Conflict(name) => {
-                write!(f, "'{name}' is given twice (known and fitted, or twice in one list)")
+                write!(
+                    f,
+                    "'{name}' is given twice (known and fitted, or twice in one list)"
+                )
             }
             IdentifyError::NothingToFit => write!(f, "no parameter is left to fit"),
             IdentifyError::Scale => write!(
@@ -281,7 +286,12 @@ impl Mix {
 /// The regressor stacked over `states`.
 fn stacked<M, const NQ: usize, const NU: usize>(
     model: &M,
-    states: &[(SVector<f64, NQ>, SVector<f64, NQ>, SVector<f64, NQ>, SVector<f64, NU>)],
+    states: &[(
+        SVector<f64, NQ>,
+        SVector<f64, NQ>,
+        SVector<f64, NQ>,
+        SVector<f64, NU>,
+    )],
 ) -> DMatrix<f64>
 where
     M: Regressor<NQ, NU> + Model<NQ, NU, Scalar = f64>,
@@ -311,7 +321,12 @@ where
 fn sampled_states<const NQ: usize, const NU: usize>(
     manifolds: &[Manifold],
     n: usize,
-) -> Vec<(SVector<f64, NQ>, SVector<f64, NQ>, SVector<f64, NQ>, SVector<f64, NU>)> {
+) -> Vec<(
+    SVector<f64, NQ>,
+    SVector<f64, NQ>,
+    SVector<f64, NQ>,
+    SVector<f64, NU>,
+)> {
     let mut rng = Mix(23);
     (0..n)
         .map(|_| {

@@ -142,7 +142,10 @@ impl<const NQ: usize, const NU: usize> Problem<'_, NQ, NU> {
             if d == 2 {
                 // The measured point turned back by the link's offset, against the simulated.
                 let (co, so) = (offsets[l].cos(), offsets[l].sin());
-                let (m1, m2) = (c(y[o]) * co + c(y[o + 1]) * so, c(y[o + 1]) * co - c(y[o]) * so);
+                let (m1, m2) = (
+                    c(y[o]) * co + c(y[o + 1]) * so,
+                    c(y[o + 1]) * co - c(y[o]) * so,
+                );
                 let cross = m1 * q[o + 1] - m2 * q[o];
                 let dot = m1 * q[o] + m2 * q[o + 1];
                 out.push(cross.atan2(dot));
@@ -184,7 +187,10 @@ impl<const NQ: usize, const NU: usize> Problem<'_, NQ, NU> {
         for start in (0..n.max(1)).step_by(LANES) {
             let seed = |j: usize, v: f64| {
                 if j >= start && j < start + LANES {
-                    D8::new(v, Derivative::derivative_generic(nalgebra::Const::<LANES>, U1, j - start))
+                    D8::new(
+                        v,
+                        Derivative::derivative_generic(nalgebra::Const::<LANES>, U1, j - start),
+                    )
                 } else {
                     D8::from_re(v)
                 }
@@ -287,7 +293,12 @@ where
                 improved = true;
                 if small || relative < 1e-12 {
                     let (r2, j2) = p.jacobian(model, &x);
-                    return Solution { x, residual: r2, jacobian: j2, iterations };
+                    return Solution {
+                        x,
+                        residual: r2,
+                        jacobian: j2,
+                        iterations,
+                    };
                 }
                 break;
             }
@@ -298,5 +309,10 @@ where
         }
         (r, j) = p.jacobian(model, &x);
     }
-    Solution { x, residual: r, jacobian: j, iterations }
+    Solution {
+        x,
+        residual: r,
+        jacobian: j,
+        iterations,
+    }
 }

@@ -106,28 +106,43 @@ mod tests {
 
     #[test]
     fn a_cubic_is_differentiated_exactly_and_a_sine_closely() {
-        let t: Vec<f64> = (0..200).map(|k| 0.002 * k as f64 + 0.0001 * (k % 3) as f64).collect();
-        let x: Vec<f64> = t.iter().map(|&t| 1.0 + 2.0 * t - 3.0 * t * t + 0.5 * t.powi(3)).collect();
+        let t: Vec<f64> = (0..200)
+            .map(|k| 0.002 * k as f64 + 0.0001 * (k % 3) as f64)
+            .collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|&t| 1.0 + 2.0 * t - 3.0 * t * t + 0.5 * t.powi(3))
+            .collect();
         let s = Smoothing::default().apply(&t, &x);
         for (k, &tk) in t.iter().enumerate() {
             let want = [x[k], 2.0 - 6.0 * tk + 1.5 * tk * tk, -6.0 + 3.0 * tk];
             for d in 0..3 {
-                assert!((s[k][d] - want[d]).abs() < 1e-8, "{k} {d}: {} vs {}", s[k][d], want[d]);
+                assert!(
+                    (s[k][d] - want[d]).abs() < 1e-8,
+                    "{k} {d}: {} vs {}",
+                    s[k][d],
+                    want[d]
+                );
             }
         }
         let x: Vec<f64> = t.iter().map(|&t| (3.0 * t).sin()).collect();
         let s = Smoothing::default().apply(&t, &x);
         let k = 100;
         assert!((s[k][1] - 3.0 * (3.0 * t[k]).cos()).abs() < 1e-6);
-        assert!((s[k][2] + 9.0 * (3.0 * t[k]).sin()).abs() < 1e-3);
+        // The bias of a local cubic's second derivative over ±a is a² f⁽⁴⁾ / 14 (the t⁴ term
+        // projected on the cubics): 81 · 0.02² / 14 = 2.3e-3 here.
+        let bias = 81.0 * 0.02f64.powi(2) / 14.0;
+        assert!((s[k][2] + 9.0 * (3.0 * t[k]).sin()).abs() < 1.2 * bias);
     }
 
     #[test]
     fn unwrapping_counts_turns() {
-        let pts: Vec<(f64, f64)> = (0..100).map(|k| {
-            let a = 0.3 * k as f64;
-            (a.cos(), a.sin())
-        }).collect();
+        let pts: Vec<(f64, f64)> = (0..100)
+            .map(|k| {
+                let a = 0.3 * k as f64;
+                (a.cos(), a.sin())
+            })
+            .collect();
         let u = unwrap(&pts);
         for (k, v) in u.iter().enumerate() {
             assert!((v - 0.3 * k as f64).abs() < 1e-12);

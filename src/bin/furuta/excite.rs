@@ -62,8 +62,10 @@ pub fn run(args: &ExciteArgs) -> Result<(), Failure> {
         f_low: args.f_low,
         f_high: args.f_high,
     };
-    e.check().map_err(|m| Failure::Usage(format!("excite: {m}")))?;
-    let names = furuta::models::visit(&args.model, Names).ok_or_else(|| unknown_model(&args.model))?;
+    e.check()
+        .map_err(|m| Failure::Usage(format!("excite: {m}")))?;
+    let names =
+        furuta::models::visit(&args.model, Names).ok_or_else(|| unknown_model(&args.model))?;
     let (t, u) = e.samples(names.len());
     let mut text = format!("t,{}\n", names.join(","));
     for (tk, uk) in t.iter().zip(&u) {
@@ -73,9 +75,8 @@ pub fn run(args: &ExciteArgs) -> Result<(), Failure> {
     match &args.out {
         Some(path) => {
             let mut f = create("out", path)?;
-            f.write_all(text.as_bytes()).map_err(|e| {
-                Failure::Failed(format!("--out {}: writing it: {e}", path.display()))
-            })
+            f.write_all(text.as_bytes())
+                .map_err(|e| Failure::Failed(format!("--out {}: writing it: {e}", path.display())))
         }
         None => {
             let mut out = io::stdout().lock();
@@ -95,6 +96,10 @@ impl Visitor for Names {
     where
         M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU> + Regressor<NQ, NU> + Send + Sync,
     {
-        state::meta::<M, NQ, NU>().torques.iter().map(|s| s.to_string()).collect()
+        state::meta::<M, NQ, NU>()
+            .torques
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
 }

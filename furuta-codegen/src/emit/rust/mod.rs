@@ -15,8 +15,8 @@ mod jacobians;
 mod looped;
 pub mod methods;
 pub mod prepared;
-pub mod regressor;
 mod reduced;
+pub mod regressor;
 pub(crate) mod solve;
 
 pub use body::{Body, OpCount};

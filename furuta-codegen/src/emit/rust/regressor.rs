@@ -239,7 +239,9 @@ pub fn constants(name: &syn::Ident, names: &Names, mech: &Mechanics) -> TokenStr
     let s = split(mech);
     let list = product_names(names, &s);
     let exps = s.products.iter().map(|m| {
-        let fs = exponents(names, m).into_iter().map(|(i, e)| quote!((#i, #e)));
+        let fs = exponents(names, m)
+            .into_iter()
+            .map(|(i, e)| quote!((#i, #e)));
         quote!(&[#(#fs),*])
     });
     quote! {

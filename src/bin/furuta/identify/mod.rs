@@ -8,7 +8,7 @@ use std::io::{self, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use furuta::identify::{identify, IdentifyError, Identified, Options, Smoothing};
+use furuta::identify::{identify, Identified, IdentifyError, Options, Smoothing};
 use furuta::models::Visitor;
 use furuta::{Model, Regressor, WithScalar};
 use serde_json::{json, Map, Value};
@@ -73,7 +73,10 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         ..Options::default()
     };
     let text = std::fs::read_to_string(&args.data).map_err(|e| {
-        Failure::Usage(format!("--data {}: cannot read it: {e}", args.data.display()))
+        Failure::Usage(format!(
+            "--data {}: cannot read it: {e}",
+            args.data.display()
+        ))
     })?;
     let job = Job {
         csv: args.data.display().to_string(),
@@ -81,7 +84,8 @@ pub fn run(args: &IdentifyArgs) -> Result<(), Failure> {
         options,
         params: args.params.parse()?,
     };
-    let value = furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))??;
+    let value =
+        furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))??;
     let mut out = io::stdout().lock();
     writeln!(out, "{value}")
         .and_then(|()| out.flush())
@@ -103,7 +107,11 @@ fn refused(e: IdentifyError) -> Failure {
 impl Visitor for Job {
     type Output = Result<Value, Failure>;
 
-    fn visit<M, const NQ: usize, const NU: usize>(self, name: &'static str, mut model: M) -> Self::Output
+    fn visit<M, const NQ: usize, const NU: usize>(
+        self,
+        name: &'static str,
+        mut model: M,
+    ) -> Self::Output
     where
         M: Model<NQ, NU, Scalar = f64> + WithScalar<NQ, NU> + Regressor<NQ, NU> + Send + Sync,
     {
@@ -133,7 +141,10 @@ where
     }
     let mut params = Map::new();
     for (i, p) in M::PARAMETERS.iter().enumerate() {
-        params.insert(p.name.to_string(), json!(fit.model.parameter(i).unwrap_or(f64::NAN)));
+        params.insert(
+            p.name.to_string(),
+            json!(fit.model.parameter(i).unwrap_or(f64::NAN)),
+        );
     }
     let known: Map<String, Value> = options
         .known

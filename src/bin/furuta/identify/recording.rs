@@ -68,7 +68,10 @@ where
     M: Model<NQ, NU, Scalar = f64>,
 {
     let bad = |msg: String| Failure::Usage(format!("--data {csv}: {msg}"));
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let (_, header) = lines.next().ok_or_else(|| bad("empty".into()))?;
     let header: Vec<&str> = header.split(',').map(str::trim).collect();
     let cols = columns::<M, NQ, NU>(&header).map_err(bad)?;
@@ -77,7 +80,12 @@ where
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let cell = |c: usize| -> Result<f64, Failure> {
             let s = cells.get(c).ok_or_else(|| {
-                bad(format!("line {}: {} cells, the header has {}", number + 1, cells.len(), header.len()))
+                bad(format!(
+                    "line {}: {} cells, the header has {}",
+                    number + 1,
+                    cells.len(),
+                    header.len()
+                ))
             })?;
             match s.parse::<f64>() {
                 Ok(x) if x.is_finite() => Ok(x),
@@ -102,8 +110,16 @@ where
                 }
             }
         }
-        let u: Vec<f64> = cols.inputs.iter().map(|&c| cell(c)).collect::<Result<_, _>>()?;
-        rec.push(cell(cols.t)?, SVector::from_column_slice(&q), SVector::from_column_slice(&u));
+        let u: Vec<f64> = cols
+            .inputs
+            .iter()
+            .map(|&c| cell(c))
+            .collect::<Result<_, _>>()?;
+        rec.push(
+            cell(cols.t)?,
+            SVector::from_column_slice(&q),
+            SVector::from_column_slice(&u),
+        );
     }
     if rec.t.is_empty() {
         return Err(bad("no rows after the header".into()));

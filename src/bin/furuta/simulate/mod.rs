@@ -193,6 +193,31 @@ impl Visitor for Sim {
 }
 
 impl Sim {
+    /// The input law: `--u-file`'s replay, else [`Law::new`]'s.
+    fn law<M, const NQ: usize, const NU: usize>(
+        &self,
+        model: &M,
+        name: &str,
+        u: SVector<f64, NU>,
+    ) -> Result<(Law<M, NQ, NU>, Option<String>), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64>,
+    {
+        if let Some((path, text, between)) = &self.u_file {
+            let names = state::meta::<M, NQ, NU>().torques;
+            let replay = replay::Replay::read(path, text, names, *between)?;
+            return Ok((Law::Replay(Box::new(replay)), None));
+        }
+        Law::new(
+            model,
+            name,
+            self.controller,
+            u,
+            self.u_max.as_deref(),
+            &self.weights,
+        )
+    }
+
     /// The run of `base` (called `name`), compiled or interpreted.
     fn run_model<M, const NQ: usize, const NU: usize>(
         mut self,
@@ -221,18 +246,7 @@ impl Sim {
                 furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
             )
         });
-        let (mut law, description) = Law::new(
-            &model,
-            name,
-            self.controller,
-            u,
-            self.u_max.as_deref(),
-            &self.weights,
-        )?;
-        if let Some((path, text, between)) = &self.u_file {
-            let names = state::meta::<M, NQ, NU>().torques;
-            law = Law::Replay(Box::new(replay::Replay::read(path, text, names, *between)?));
-        }
+        let (law, description) = self.law(&model, name, u)?;
         let torqued = dissipative
             || self.controller.is_some()
             || self.u_file.is_some()

@@ -29,7 +29,10 @@ impl<const NU: usize> Replay<NU> {
     /// `u2`, … also accepted).
     pub fn read(path: &str, text: &str, names: &[&str], between: Between) -> Result<Self, Failure> {
         let bad = |m: String| Failure::Usage(format!("--u-file {path}: {m}"));
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
         let (_, header) = lines.next().ok_or_else(|| bad("empty".into()))?;
         let header: Vec<&str> = header.split(',').map(str::trim).collect();
         let col = |n: &str| header.iter().position(|h| *h == n);
