@@ -199,7 +199,9 @@ fn models(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(list)
 }
 
-/// Panics inside the guarded evaluation path (for the test that a panic becomes an exception).
+/// Panics inside the guarded evaluation path (for the test that a panic becomes an exception);
+/// only in a build with the `test-hooks` feature, never in the published module.
+#[cfg(feature = "test-hooks")]
 #[pyfunction]
 fn _panic_for_test(py: Python<'_>, message: String) -> PyResult<()> {
     detached(py, move || -> () { panic!("{message}") })
@@ -718,6 +720,7 @@ impl Model {
 #[pymodule]
 fn _furuta(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
+    #[cfg(feature = "test-hooks")]
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_class::<Model>()?;
     m.add_class::<analysis::Lqr>()?;

@@ -14,12 +14,29 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "python" / "benchmarks"))
 
 
+def _target_dir():
+    """Cargo's target directory (CARGO_TARGET_DIR or a configured one count), or ROOT/target
+    where cargo is not at hand."""
+    cargo = shutil.which("cargo")
+    if cargo:
+        try:
+            out = subprocess.run(
+                [cargo, "metadata", "--format-version", "1", "--no-deps"],
+                cwd=ROOT, capture_output=True, text=True, timeout=60, check=True,
+            )
+            return pathlib.Path(json.loads(out.stdout)["target_directory"])
+        except (subprocess.SubprocessError, OSError, ValueError, KeyError):
+            pass
+    return ROOT / "target"
+
+
 def _find_cli():
     env = os.environ.get("FURUTA_BIN")
     if env:
         return env
+    target = _target_dir()
     for profile in ("release", "debug"):
-        p = ROOT / "target" / profile / "furuta"
+        p = target / profile / "furuta"
         if p.exists():
             return str(p)
     return shutil.which("furuta")
@@ -30,7 +47,7 @@ def cli():
     """Runs the `furuta` binary: `cli(args, stdin) -> CompletedProcess`.
 
     CI builds it with `cargo test --workspace` before the Python tests and points FURUTA_BIN
-    at it; elsewhere it is looked for under target/.
+    at it; elsewhere it is looked for in cargo's target directory (CARGO_TARGET_DIR counts).
     """
     path = _find_cli()
     if path is None:

@@ -438,10 +438,3 @@ def test_bad_analysis_arguments():
     c = m.lqr()
     with pytest.raises(ValueError, match="row 1: "):
         c(np.array([[1.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.0, -1.0]]), np.zeros((2, 4)))
-
-
-def test_a_panic_becomes_an_exception():
-    with pytest.raises(RuntimeError, match="internal error in furuta: boom"):
-        furuta._furuta._panic_for_test("boom")
-    # The interpreter and the module still work.
-    assert furuta.Model("conventional").energy([1, 0, 0, -1], [0, 0, 0, 0]) < 0

@@ -324,8 +324,65 @@ pub fn render(m: &Checked, mech: &Mechanics, names: &Names) -> Vec<Section> {
         names,
     };
     let nl = mech.links.len();
-    let mut out = Vec::new();
+    let mut out = vec![Section {
+        title: "Positions",
+        equations: positions(&mut p, m, mech),
+    }];
+    out.push(Section {
+        title: "Energies",
+        equations: vec![
+            equation(&mi("T"), &p.poly(&mech.kinetic)),
+            equation(&mi("U"), &p.poly(&mech.potential)),
+        ],
+    });
+    let mut blocks = Vec::new();
+    for i in 0..nl {
+        for j in i..nl {
+            blocks.push(equation(
+                &indexed("m", i + 1, Some(j + 1)),
+                &p.matrix(&mech.mass_blocks[i][j]),
+            ));
+        }
+    }
+    out.push(Section {
+        title: "Mass blocks",
+        equations: blocks,
+    });
+    out.push(Section {
+        title: "F terms, potential gradients and generalized forces",
+        equations: forces(&mut p, mech, names),
+    });
+    out.push(Section {
+        title: "Equations of motion",
+        equations: (0..nl).map(|i| motion(mech, names, i)).collect(),
+    });
+    let mut forward = Vec::new();
+    for i in 0..nl {
+        let q = link(names, i, Accent::None);
+        let w = indexed("w", i + 1, None);
+        let tangent = match mech.manifolds[i] {
+            Manifold::S1 => row(&[w, mi("S"), q.clone()]),
+            Manifold::S2 => row(&[w, mo("&#xD7;"), q.clone()]),
+        };
+        let rhs = row(&[
+            tangent,
+            mo("&#x2212;"),
+            norm_sq(&link(names, i, Accent::Dot)),
+            q.clone(),
+        ]);
+        forward.push(equation(&link(names, i, Accent::Ddot), &rhs));
+    }
+    forward.push(equation(&mi("A"), &p.matrix(&mech.reduced.a)));
+    forward.push(equation(&mi("c"), &p.matrix(&mech.reduced.c)));
+    out.push(Section {
+        title: "Forward dynamics: A w = c, solved by LDLᵀ",
+        equations: forward,
+    });
+    out
+}
 
+/// The positions of the masses and the orientations of the bodies.
+fn positions(p: &mut Printer, m: &Checked, mech: &Mechanics) -> Vec<String> {
     let mut positions = Vec::new();
     for (a, x) in mech.positions.iter().enumerate() {
         let lhs = sub(
@@ -353,33 +410,12 @@ pub fn render(m: &Checked, mech: &Mechanics, names: &Names) -> Vec<Section> {
             }
         }
     }
-    out.push(Section {
-        title: "Positions",
-        equations: positions,
-    });
+    positions
+}
 
-    out.push(Section {
-        title: "Energies",
-        equations: vec![
-            equation(&mi("T"), &p.poly(&mech.kinetic)),
-            equation(&mi("U"), &p.poly(&mech.potential)),
-        ],
-    });
-
-    let mut blocks = Vec::new();
-    for i in 0..nl {
-        for j in i..nl {
-            blocks.push(equation(
-                &indexed("m", i + 1, Some(j + 1)),
-                &p.matrix(&mech.mass_blocks[i][j]),
-            ));
-        }
-    }
-    out.push(Section {
-        title: "Mass blocks",
-        equations: blocks,
-    });
-
+/// The F terms, the potential gradients and the nonzero generalized forces.
+fn forces(p: &mut Printer, mech: &Mechanics, names: &Names) -> Vec<String> {
+    let nl = mech.links.len();
     let mut forces = Vec::new();
     for i in 0..nl {
         forces.push(equation(
@@ -401,79 +437,49 @@ pub fn render(m: &Checked, mech: &Mechanics, names: &Names) -> Vec<Section> {
             ));
         }
     }
-    out.push(Section {
-        title: "F terms, potential gradients and generalized forces",
-        equations: forces,
-    });
+    forces
+}
 
-    let mut motion = Vec::new();
-    for i in 0..nl {
-        let q = link(names, i, Accent::None);
-        let mut sum = Vec::new();
-        for j in 0..nl {
-            if j > 0 {
-                sum.push(mo("+"));
-            }
-            let qdd = link(names, j, Accent::Ddot);
-            let blk = if j < i {
-                transposed(&indexed("m", j + 1, Some(i + 1)))
-            } else {
-                indexed("m", i + 1, Some(j + 1))
-            };
-            sum.push(blk);
-            sum.push(qdd);
+/// The projected Euler–Lagrange equation of link `i` and its second-order constraint.
+fn motion(mech: &Mechanics, names: &Names, i: usize) -> String {
+    let nl = mech.links.len();
+    let q = link(names, i, Accent::None);
+    let mut sum = Vec::new();
+    for j in 0..nl {
+        if j > 0 {
+            sum.push(mo("+"));
         }
-        sum.push(mo("+"));
-        sum.push(indexed("F", i + 1, None));
-        sum.push(mo("+"));
-        sum.push(partial(&mi("U"), &q));
-        if !mech.tau[i].is_zero() {
-            sum.push(mo("&#x2212;"));
-            sum.push(indexed("&#x3C4;", i + 1, None));
-        }
-        let projector = paren(&row(&[mi("I"), mo("&#x2212;"), q.clone(), transposed(&q)]));
-        let lhs = row(&[projector, paren(&row(&sum))]);
-        let constraint = row(&[
-            transposed(&q),
-            link(names, i, Accent::Ddot),
-            mo("="),
-            mo("&#x2212;"),
-            norm_sq(&link(names, i, Accent::Dot)),
-        ]);
-        motion.push(format!(
-            "<math display=\"block\"><mrow>{lhs}{}{}<mo separator=\"true\">,</mo><mspace width=\"2em\"/>{constraint}</mrow></math>",
-            mo("="),
-            mn("0"),
-        ));
-    }
-    out.push(Section {
-        title: "Equations of motion",
-        equations: motion,
-    });
-
-    let mut forward = Vec::new();
-    for i in 0..nl {
-        let q = link(names, i, Accent::None);
-        let w = indexed("w", i + 1, None);
-        let tangent = match mech.manifolds[i] {
-            Manifold::S1 => row(&[w, mi("S"), q.clone()]),
-            Manifold::S2 => row(&[w, mo("&#xD7;"), q.clone()]),
+        let qdd = link(names, j, Accent::Ddot);
+        let blk = if j < i {
+            transposed(&indexed("m", j + 1, Some(i + 1)))
+        } else {
+            indexed("m", i + 1, Some(j + 1))
         };
-        let rhs = row(&[
-            tangent,
-            mo("&#x2212;"),
-            norm_sq(&link(names, i, Accent::Dot)),
-            q.clone(),
-        ]);
-        forward.push(equation(&link(names, i, Accent::Ddot), &rhs));
+        sum.push(blk);
+        sum.push(qdd);
     }
-    forward.push(equation(&mi("A"), &p.matrix(&mech.reduced.a)));
-    forward.push(equation(&mi("c"), &p.matrix(&mech.reduced.c)));
-    out.push(Section {
-        title: "Forward dynamics: A w = c, solved by LDLᵀ",
-        equations: forward,
-    });
-    out
+    sum.push(mo("+"));
+    sum.push(indexed("F", i + 1, None));
+    sum.push(mo("+"));
+    sum.push(partial(&mi("U"), &q));
+    if !mech.tau[i].is_zero() {
+        sum.push(mo("&#x2212;"));
+        sum.push(indexed("&#x3C4;", i + 1, None));
+    }
+    let projector = paren(&row(&[mi("I"), mo("&#x2212;"), q.clone(), transposed(&q)]));
+    let lhs = row(&[projector, paren(&row(&sum))]);
+    let constraint = row(&[
+        transposed(&q),
+        link(names, i, Accent::Ddot),
+        mo("="),
+        mo("&#x2212;"),
+        norm_sq(&link(names, i, Accent::Dot)),
+    ]);
+    format!(
+        "<math display=\"block\"><mrow>{lhs}{}{}<mo separator=\"true\">,</mo><mspace width=\"2em\"/>{constraint}</mrow></math>",
+        mo("="),
+        mn("0"),
+    )
 }
 
 /// `&`, `<`, `>` and `"` escaped for HTML text and attributes.

@@ -142,43 +142,11 @@ pub(super) fn eliminate(
     rhs: &[PMat],
     reduced: &Reduced,
 ) -> Option<Elimination> {
-    let n = reduced.a.rows;
-    if n > MAX_UNKNOWNS {
+    if reduced.a.rows > MAX_UNKNOWNS {
         return None;
     }
-    let offs: Vec<usize> = reduced
-        .sizes
-        .iter()
-        .scan(0, |acc, &s| {
-            let o = *acc;
-            *acc += s;
-            Some(o)
-        })
-        .collect();
-    let block_of = |i: usize, j: usize| -> PMat {
-        let (si, sj) = (reduced.sizes[i], reduced.sizes[j]);
-        let mut m = PMat::zeros(si, sj);
-        for r in 0..si {
-            for s in 0..sj {
-                *m.at_mut(r, s) = reduced.a.at(offs[i] + r, offs[j] + s).clone();
-            }
-        }
-        m
-    };
-    // Candidates in link order; a block coupled to one already taken is skipped.
-    let mut chosen: Vec<(usize, Poly)> = Vec::new();
-    for k in 0..reduced.sizes.len() {
-        if links.manifolds[k] != Manifold::S2 {
-            continue;
-        }
-        let Some(mu) = block_of(k, k).as_scaled_identity() else {
-            continue;
-        };
-        if !parameter_only(&mu) || chosen.iter().any(|&(t, _)| !block_of(k, t).is_zero()) {
-            continue;
-        }
-        chosen.push((k, mu));
-    }
+    let offs = offsets(reduced);
+    let chosen = choose_blocks(links, reduced, &offs);
     if chosen.is_empty() {
         return None;
     }
@@ -189,109 +157,9 @@ pub(super) fn eliminate(
         .iter()
         .flat_map(|&l| offs[l]..offs[l] + reduced.sizes[l])
         .collect();
-    // M and M / μ_k.
-    let others: Vec<Poly> = (0..chosen.len())
-        .map(|t| {
-            chosen
-                .iter()
-                .enumerate()
-                .filter(|&(s, _)| s != t)
-                .fold(Poly::int(1), |acc, (_, (_, mu))| acc.mul(mu))
-        })
-        .collect();
-    let big_m = others[0].mul(&chosen[0].1);
-    let nk = kept.len();
-    // Per chosen block k and kept unknown r (of link i, row ρ): u = (B_iᵀ m_ik)_ρ (a row of
-    // three polynomials), s = u q_k split as content × ŝ; and t_k = q_kᵀ h_k split likewise.
-    let mut us: Vec<Vec<PMat>> = Vec::new();
-    let mut ss: Vec<Vec<(Monomial, Poly)>> = Vec::new();
-    let mut ts: Vec<(Monomial, Poly)> = Vec::new();
-    for &(k, _) in &chosen {
-        let q = column(&links.syms[k].q);
-        let (mut ur, mut sr) = (Vec::new(), Vec::new());
-        for &i in &kept_links {
-            let bm = basis[i].transpose().mul(&blocks[i][k]);
-            for row in 0..reduced.sizes[i] {
-                let mut u = PMat::zeros(1, 3);
-                for t in 0..3 {
-                    *u.at_mut(0, t) = bm.at(row, t).clone();
-                }
-                let sv = links.sphere(&u.mul(&q).data[0]);
-                let ct = common_content(std::iter::once(&sv));
-                sr.push((ct.clone(), divide(&sv, &ct)));
-                ur.push(u);
-            }
-        }
-        let tv = links.tangent(&q.transpose().mul(&rhs[k]).data[0]);
-        let ct = common_content(std::iter::once(&tv));
-        ts.push((ct.clone(), divide(&tv, &ct)));
-        us.push(ur);
-        ss.push(sr);
-    }
-    let mono = |m: &Monomial| {
-        let mut p = Poly::zero();
-        p.add_term(m.clone(), crate::symbolic::poly::int(1));
-        p
-    };
-    // A_rk A_ks = u_r u_sᵀ − s_r s_s and A_rk c_k = u_r h_k − s_r t_k on the sphere.
-    let mut a_parts: Vec<Vec<Entry>> = vec![vec![Entry::default(); nk]; nk];
-    let mut c_parts: Vec<Entry> = vec![Entry::default(); nk];
-    for x in 0..nk {
-        for y in 0..=x {
-            let mut base = reduced.a.at(kept[x], kept[y]).mul(&big_m);
-            let mut products = Vec::new();
-            for t in 0..chosen.len() {
-                let uu = us[t][x].mul(&us[t][y].transpose()).data.remove(0);
-                base = base.sub(&uu.mul(&others[t]));
-                let ((cx, fx), (cy, fy)) = (&ss[t][x], &ss[t][y]);
-                if !fx.is_zero() && !fy.is_zero() {
-                    let kappa = others[t].mul(&mono(cx)).mul(&mono(cy));
-                    products.push((kappa, fx.clone(), fy.clone()));
-                }
-            }
-            let e = Entry {
-                base: links.sphere(&base),
-                products,
-            };
-            a_parts[y][x] = e.clone();
-            a_parts[x][y] = e;
-        }
-        let mut base = reduced.c.at(kept[x], 0).mul(&big_m);
-        let mut products = Vec::new();
-        for (t, &(k, _)) in chosen.iter().enumerate() {
-            let uh = us[t][x].mul(&rhs[k]).data.remove(0);
-            base = base.sub(&uh.mul(&others[t]));
-            let ((cx, fx), (ct, ft)) = (&ss[t][x], &ts[t]);
-            if !fx.is_zero() && !ft.is_zero() {
-                let kappa = others[t].mul(&mono(cx)).mul(&mono(ct));
-                products.push((kappa, fx.clone(), ft.clone()));
-            }
-        }
-        c_parts[x] = Entry {
-            base: links.tangent(&base),
-            products,
-        };
-    }
-    // The common parameter monomial of every base and every κ.
-    let all = a_parts
-        .iter()
-        .flatten()
-        .chain(&c_parts)
-        .flat_map(|e| std::iter::once(&e.base).chain(e.products.iter().map(|p| &p.0)));
-    let content = common_content(all);
-    let scaled = |e: &Entry| Entry {
-        base: divide(&e.base, &content),
-        products: e
-            .products
-            .iter()
-            .map(|(k, f, g)| (divide(k, &content), f.clone(), g.clone()))
-            .collect(),
-    };
-    let a_parts: Vec<Vec<Entry>> = a_parts
-        .iter()
-        .map(|row| row.iter().map(scaled).collect())
-        .collect();
-    let c_parts: Vec<Entry> = c_parts.iter().map(scaled).collect();
+    let couplings = Couplings::new(links, basis, blocks, rhs, reduced, &chosen, &kept_links);
+    let (a_parts, c_parts) = couplings.kept_parts(links, rhs, reduced, &chosen, &kept);
+    let (a_parts, c_parts) = without_common_content(a_parts, c_parts);
     // A coefficient that `f64` cannot hold keeps the plain solve (whose entries are checked).
     let parts = a_parts.iter().flatten().chain(&c_parts).flat_map(|e| {
         std::iter::once(&e.base).chain(e.products.iter().flat_map(|(k, f, g)| [k, f, g]))
@@ -300,6 +168,7 @@ pub(super) fn eliminate(
     if !parts.chain(chosen.iter().map(|(_, mu)| mu)).all(fits) {
         return None;
     }
+    let nk = kept.len();
     let mut a = PMat::zeros(nk, nk);
     let mut c = PMat::zeros(nk, 1);
     for (x, row) in a_parts.iter().enumerate() {
@@ -323,4 +192,200 @@ pub(super) fn eliminate(
         a_parts,
         c_parts,
     })
+}
+
+/// The offset of each link's unknowns in the reduced system.
+fn offsets(reduced: &Reduced) -> Vec<usize> {
+    reduced
+        .sizes
+        .iter()
+        .scan(0, |acc, &s| {
+            let o = *acc;
+            *acc += s;
+            Some(o)
+        })
+        .collect()
+}
+
+/// The blocks to eliminate, with their `μ`: S² links whose diagonal block is `μ I` with `μ` a
+/// function of the parameters only, in link order; a block coupled to one already taken is
+/// skipped.
+fn choose_blocks(links: &Links, reduced: &Reduced, offs: &[usize]) -> Vec<(usize, Poly)> {
+    let block_of = |i: usize, j: usize| -> PMat {
+        let (si, sj) = (reduced.sizes[i], reduced.sizes[j]);
+        let mut m = PMat::zeros(si, sj);
+        for r in 0..si {
+            for s in 0..sj {
+                *m.at_mut(r, s) = reduced.a.at(offs[i] + r, offs[j] + s).clone();
+            }
+        }
+        m
+    };
+    let mut chosen: Vec<(usize, Poly)> = Vec::new();
+    for k in 0..reduced.sizes.len() {
+        if links.manifolds[k] != Manifold::S2 {
+            continue;
+        }
+        let Some(mu) = block_of(k, k).as_scaled_identity() else {
+            continue;
+        };
+        if !parameter_only(&mu) || chosen.iter().any(|&(t, _)| !block_of(k, t).is_zero()) {
+            continue;
+        }
+        chosen.push((k, mu));
+    }
+    chosen
+}
+
+/// The couplings of the kept unknowns to the eliminated blocks: per chosen block `k` and kept
+/// unknown `r` (of link `i`, row `ρ`), `u = (B_iᵀ m_ik)_ρ` (a row of three polynomials) and
+/// `s = u q_k` split as content × `ŝ`; per block, `t_k = q_kᵀ h_k` split likewise; and
+/// `M / μ_k` with `M = Π μ`.
+struct Couplings {
+    us: Vec<Vec<PMat>>,
+    ss: Vec<Vec<(Monomial, Poly)>>,
+    ts: Vec<(Monomial, Poly)>,
+    others: Vec<Poly>,
+    big_m: Poly,
+}
+
+impl Couplings {
+    fn new(
+        links: &Links,
+        basis: &[PMat],
+        blocks: &[Vec<PMat>],
+        rhs: &[PMat],
+        reduced: &Reduced,
+        chosen: &[(usize, Poly)],
+        kept_links: &[usize],
+    ) -> Couplings {
+        // M and M / μ_k.
+        let others: Vec<Poly> = (0..chosen.len())
+            .map(|t| {
+                chosen
+                    .iter()
+                    .enumerate()
+                    .filter(|&(s, _)| s != t)
+                    .fold(Poly::int(1), |acc, (_, (_, mu))| acc.mul(mu))
+            })
+            .collect();
+        let big_m = others[0].mul(&chosen[0].1);
+        let mut us: Vec<Vec<PMat>> = Vec::new();
+        let mut ss: Vec<Vec<(Monomial, Poly)>> = Vec::new();
+        let mut ts: Vec<(Monomial, Poly)> = Vec::new();
+        for &(k, _) in chosen {
+            let q = column(&links.syms[k].q);
+            let (mut ur, mut sr) = (Vec::new(), Vec::new());
+            for &i in kept_links {
+                let bm = basis[i].transpose().mul(&blocks[i][k]);
+                for row in 0..reduced.sizes[i] {
+                    let mut u = PMat::zeros(1, 3);
+                    for t in 0..3 {
+                        *u.at_mut(0, t) = bm.at(row, t).clone();
+                    }
+                    let sv = links.sphere(&u.mul(&q).data[0]);
+                    let ct = common_content(std::iter::once(&sv));
+                    sr.push((ct.clone(), divide(&sv, &ct)));
+                    ur.push(u);
+                }
+            }
+            let tv = links.tangent(&q.transpose().mul(&rhs[k]).data[0]);
+            let ct = common_content(std::iter::once(&tv));
+            ts.push((ct.clone(), divide(&tv, &ct)));
+            us.push(ur);
+            ss.push(sr);
+        }
+        Couplings {
+            us,
+            ss,
+            ts,
+            others,
+            big_m,
+        }
+    }
+
+    /// The kept system's entries as parts: `A_rk A_ks = u_r u_sᵀ − s_r s_s` and
+    /// `A_rk c_k = u_r h_k − s_r t_k` on the sphere.
+    fn kept_parts(
+        &self,
+        links: &Links,
+        rhs: &[PMat],
+        reduced: &Reduced,
+        chosen: &[(usize, Poly)],
+        kept: &[usize],
+    ) -> (Vec<Vec<Entry>>, Vec<Entry>) {
+        let (us, ss, ts, others) = (&self.us, &self.ss, &self.ts, &self.others);
+        let mono = |m: &Monomial| {
+            let mut p = Poly::zero();
+            p.add_term(m.clone(), crate::symbolic::poly::int(1));
+            p
+        };
+        let nk = kept.len();
+        let mut a_parts: Vec<Vec<Entry>> = vec![vec![Entry::default(); nk]; nk];
+        let mut c_parts: Vec<Entry> = vec![Entry::default(); nk];
+        for x in 0..nk {
+            for y in 0..=x {
+                let mut base = reduced.a.at(kept[x], kept[y]).mul(&self.big_m);
+                let mut products = Vec::new();
+                for t in 0..chosen.len() {
+                    let uu = us[t][x].mul(&us[t][y].transpose()).data.remove(0);
+                    base = base.sub(&uu.mul(&others[t]));
+                    let ((cx, fx), (cy, fy)) = (&ss[t][x], &ss[t][y]);
+                    if !fx.is_zero() && !fy.is_zero() {
+                        let kappa = others[t].mul(&mono(cx)).mul(&mono(cy));
+                        products.push((kappa, fx.clone(), fy.clone()));
+                    }
+                }
+                let e = Entry {
+                    base: links.sphere(&base),
+                    products,
+                };
+                a_parts[y][x] = e.clone();
+                a_parts[x][y] = e;
+            }
+            let mut base = reduced.c.at(kept[x], 0).mul(&self.big_m);
+            let mut products = Vec::new();
+            for (t, &(k, _)) in chosen.iter().enumerate() {
+                let uh = us[t][x].mul(&rhs[k]).data.remove(0);
+                base = base.sub(&uh.mul(&others[t]));
+                let ((cx, fx), (ct, ft)) = (&ss[t][x], &ts[t]);
+                if !fx.is_zero() && !ft.is_zero() {
+                    let kappa = others[t].mul(&mono(cx)).mul(&mono(ct));
+                    products.push((kappa, fx.clone(), ft.clone()));
+                }
+            }
+            c_parts[x] = Entry {
+                base: links.tangent(&base),
+                products,
+            };
+        }
+        (a_parts, c_parts)
+    }
+}
+
+/// The parts divided by the common parameter monomial of every base and every `κ`.
+fn without_common_content(
+    a_parts: Vec<Vec<Entry>>,
+    c_parts: Vec<Entry>,
+) -> (Vec<Vec<Entry>>, Vec<Entry>) {
+    let all = a_parts
+        .iter()
+        .flatten()
+        .chain(&c_parts)
+        .flat_map(|e| std::iter::once(&e.base).chain(e.products.iter().map(|p| &p.0)));
+    let content = common_content(all);
+    let scaled = |e: &Entry| Entry {
+        base: divide(&e.base, &content),
+        products: e
+            .products
+            .iter()
+            .map(|(k, f, g)| (divide(k, &content), f.clone(), g.clone()))
+            .collect(),
+    };
+    let a_parts: Vec<Vec<Entry>> = a_parts
+        .iter()
+        .map(|row| row.iter().map(scaled).collect())
+        .collect();
+    let c_parts: Vec<Entry> = c_parts.iter().map(scaled).collect();
+    (a_parts, c_parts)
 }

@@ -271,11 +271,43 @@ where
             .join()
             .map_err(|_| AnalysisError::NoConvergence("the bracket computation"))
     })?;
-    // g_j = f(·, e_j) − f(·, 0) (the dynamics are affine in u); the sizes of both bound the
-    // round-off of the difference.
-    let mut inputs = Vec::with_capacity(NU);
-    let mut input_mag = Vec::with_capacity(NU);
-    for fu in &with_inputs {
+    let (f, gens) = expansions(drift, &with_inputs, depth);
+    let letters: Vec<(String, &Expansion)> = std::iter::once(("f".to_string(), &f))
+        .chain(
+            gens.iter()
+                .enumerate()
+                .map(|(j, g)| (format!("g{}", j + 1), g)),
+        )
+        .collect();
+    let brackets = all_brackets(&letters, depth, n);
+    let tolerance = 1e-9;
+    let rank_by_depth: Vec<usize> = (0..=depth)
+        .map(|k| rank_upto(&brackets, k, tolerance))
+        .collect();
+    let rank = rank_by_depth[depth];
+    Ok(Accessibility {
+        coords: chart.coords().to_vec(),
+        dim: n,
+        depth,
+        rank,
+        rank_by_depth,
+        tolerance,
+        brackets,
+        accessible: rank == n,
+    })
+}
+
+/// The drift `f = f(·, 0)` and the input fields `g_j = f(·, e_j) − f(·, 0)` (the dynamics are
+/// affine in `u`) as expansions, with the sizes of the terms that were summed into each
+/// coefficient, which bound the round-off of the difference.
+fn expansions(
+    drift: Vec<Poly>,
+    with_inputs: &[Vec<Poly>],
+    depth: usize,
+) -> (Expansion, Vec<Expansion>) {
+    let n = drift.len();
+    let mut gens = Vec::with_capacity(with_inputs.len());
+    for fu in with_inputs {
         let mut g = vec![Poly::new(); n];
         let mut m = vec![Poly::new(); n];
         for i in 0..n {
@@ -289,57 +321,47 @@ where
             }
             g[i].retain(|_, c| *c != 0.0);
         }
-        inputs.push(g);
-        input_mag.push(m);
+        raise_to_floor(&g, &mut m, depth);
+        gens.push(Expansion {
+            comps: g,
+            mag: m,
+            order: depth,
+        });
     }
-    // Round-off floor of each coefficient: the largest coefficient of its degree in the field.
-    let floor = |comps: &[Poly], mag: &mut Vec<Poly>| {
-        let mut top = vec![0.0f64; depth + 1];
-        for (p, m) in comps.iter().zip(mag.iter()) {
-            for (e, c) in p.iter().chain(m.iter()) {
-                let k = degree(e);
-                top[k] = top[k].max(c.abs());
-            }
-        }
-        for m in mag.iter_mut() {
-            for (e, c) in m.iter_mut() {
-                *c = c.max(top[degree(e)]);
-            }
-        }
-        let _ = &top;
-        for (p, m) in comps.iter().zip(mag.iter_mut()) {
-            for e in p.keys() {
-                m.entry(e.clone()).or_insert(top[degree(e)]);
-            }
-        }
-    };
     let mut drift_mag = drift.iter().map(abs).collect::<Vec<_>>();
-    floor(&drift, &mut drift_mag);
+    raise_to_floor(&drift, &mut drift_mag, depth);
     let f = Expansion {
         comps: drift,
         mag: drift_mag,
         order: depth,
     };
-    let gens: Vec<Expansion> = inputs
-        .into_iter()
-        .zip(input_mag)
-        .map(|(comps, mut mag)| {
-            floor(&comps, &mut mag);
-            Expansion {
-                comps,
-                mag,
-                order: depth,
-            }
-        })
-        .collect();
-    let letters: Vec<(String, &Expansion)> = std::iter::once(("f".to_string(), &f))
-        .chain(
-            gens.iter()
-                .enumerate()
-                .map(|(j, g)| (format!("g{}", j + 1), g)),
-        )
-        .collect();
+    (f, gens)
+}
 
+/// The round-off floor of each coefficient: the largest coefficient of its degree in the field.
+fn raise_to_floor(comps: &[Poly], mag: &mut [Poly], depth: usize) {
+    let mut top = vec![0.0f64; depth + 1];
+    for (p, m) in comps.iter().zip(mag.iter()) {
+        for (e, c) in p.iter().chain(m.iter()) {
+            let k = degree(e);
+            top[k] = top[k].max(c.abs());
+        }
+    }
+    for m in mag.iter_mut() {
+        for (e, c) in m.iter_mut() {
+            *c = c.max(top[degree(e)]);
+        }
+    }
+    for (p, m) in comps.iter().zip(mag.iter_mut()) {
+        for e in p.keys() {
+            m.entry(e.clone()).or_insert(top[degree(e)]);
+        }
+    }
+}
+
+/// Every right-normed bracket of the letters up to `depth`, evaluated at the point (a value at
+/// the round-off of its terms is zero).
+fn all_brackets(letters: &[(String, &Expansion)], depth: usize, n: usize) -> Vec<Bracket> {
     let clean = |jet: &Expansion| -> DVector<f64> {
         DVector::from_fn(n, |i, _| {
             let v = value(&jet.comps[i], n);
@@ -379,36 +401,27 @@ where
         }
         level = next;
     }
-    let tolerance = 1e-9;
-    let rank_upto = |k: usize| -> usize {
-        let cols: Vec<DVector<f64>> = brackets
-            .iter()
-            .filter(|b| b.depth <= k)
-            .filter_map(|b| {
-                let nv = b.value.norm();
-                (nv > 0.0).then(|| &b.value / nv)
-            })
-            .collect();
-        if cols.is_empty() {
-            return 0;
-        }
-        let m = DMatrix::from_columns(&cols);
-        let sv = m.singular_values();
-        let smax = sv.max();
-        sv.iter().filter(|&&s| s > tolerance * smax).count()
-    };
-    let rank_by_depth: Vec<usize> = (0..=depth).map(rank_upto).collect();
-    let rank = rank_by_depth[depth];
-    Ok(Accessibility {
-        coords: chart.coords().to_vec(),
-        dim: n,
-        depth,
-        rank,
-        rank_by_depth,
-        tolerance,
-        brackets,
-        accessible: rank == n,
-    })
+    brackets
+}
+
+/// The rank of the brackets up to depth `k`: normalised columns, singular values above
+/// `tolerance` times the largest.
+fn rank_upto(brackets: &[Bracket], k: usize, tolerance: f64) -> usize {
+    let cols: Vec<DVector<f64>> = brackets
+        .iter()
+        .filter(|b| b.depth <= k)
+        .filter_map(|b| {
+            let nv = b.value.norm();
+            (nv > 0.0).then(|| &b.value / nv)
+        })
+        .collect();
+    if cols.is_empty() {
+        return 0;
+    }
+    let m = DMatrix::from_columns(&cols);
+    let sv = m.singular_values();
+    let smax = sv.max();
+    sv.iter().filter(|&&s| s > tolerance * smax).count()
 }
 
 impl Accessibility {

@@ -5,7 +5,7 @@ use nalgebra::SVector;
 use super::diagnostics::{EnergyCheck, Tracker};
 use super::{check_span, check_start, input, IntegrateError, Integrator, Run};
 use crate::model::{Manifold, Model};
-use crate::state::{project_ambient, project_measured, State};
+use crate::state::{project_ambient, project_measured, LinkErrors, State};
 
 /// Dormand–Prince 5(4) with error control: the accuracy reference.
 ///
@@ -144,6 +144,151 @@ fn rms<const NQ: usize>(
     (s / (2 * NQ).max(1) as f64).sqrt()
 }
 
+impl DormandPrince {
+    /// The tolerances and step sizes must be usable.
+    fn check_settings(&self) -> Result<(), IntegrateError> {
+        let (rtol, atol) = (self.rtol, self.atol);
+        if !(rtol.is_finite() && atol.is_finite() && rtol >= 0.0 && atol >= 0.0)
+            || rtol + atol == 0.0
+        {
+            return Err(IntegrateError::Tolerance { rtol, atol });
+        }
+        if self.h_max.is_nan()
+            || self.h_max <= 0.0
+            || self.h_initial.is_some_and(|h| !(h.is_finite() && h > 0.0))
+        {
+            return Err(IntegrateError::StepSize {
+                h: self.h_initial.unwrap_or(self.h_max),
+            });
+        }
+        Ok(())
+    }
+
+    /// After `tried` steps (accepted or rejected), at `t`: at most `max_steps` are tried.
+    fn check_budget(&self, tried: usize, t: f64) -> Result<(), IntegrateError> {
+        if tried >= self.max_steps {
+            return Err(IntegrateError::TooManySteps {
+                t,
+                max_steps: self.max_steps,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The starting step of Hairer, Nørsett and Wanner (II.4): from the sizes of the state, its
+/// rate and a trial Euler step's change of rate (one more evaluation).
+#[allow(clippy::too_many_arguments)]
+fn starting_step<F, const NQ: usize>(
+    accel: &F,
+    t: f64,
+    q: &V<NQ>,
+    v: &V<NQ>,
+    k1: &V<NQ>,
+    span: f64,
+    rtol: f64,
+    atol: f64,
+) -> Result<f64, IntegrateError>
+where
+    F: Fn(f64, &V<NQ>, &V<NQ>) -> Result<V<NQ>, IntegrateError>,
+{
+    let d0 = rms(q, v, q, v, q, v, rtol, atol);
+    let d1 = rms(v, k1, q, v, q, v, rtol, atol);
+    let h0 = if d0 < 1e-10 || d1 < 1e-10 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(span);
+    let (q1, v1) = (q + v * h0, v + k1 * h0);
+    let a1 = accel(t + h0, &q1, &v1)?;
+    let d2 = rms(&(v1 - v), &(a1 - k1), q, v, q, v, rtol, atol) / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(0.2)
+    };
+    Ok((100.0 * h0).min(h1))
+}
+
+/// One trial step: the fifth-order result, its rate (the first stage of the next step), and
+/// the difference to the embedded fourth-order result.
+struct Trial<const NQ: usize> {
+    qn: V<NQ>,
+    vn: V<NQ>,
+    k7: V<NQ>,
+    eq: V<NQ>,
+    ev: V<NQ>,
+}
+
+/// The six new stages of a step of size `h` from `(q, v)` with `k1` its rate.
+fn trial<F, const NQ: usize>(
+    accel: &F,
+    t: f64,
+    h: f64,
+    q: &V<NQ>,
+    v: &V<NQ>,
+    k1: &V<NQ>,
+) -> Result<Trial<NQ>, IntegrateError>
+where
+    F: Fn(f64, &V<NQ>, &V<NQ>) -> Result<V<NQ>, IntegrateError>,
+{
+    let (q, v, k1) = (*q, *v, *k1);
+    let q2 = q + v * (h * A21);
+    let v2 = v + k1 * (h * A21);
+    let k2 = accel(t + C2 * h, &q2, &v2)?;
+    let q3 = q + (v * A31 + v2 * A32) * h;
+    let v3 = v + (k1 * A31 + k2 * A32) * h;
+    let k3 = accel(t + C3 * h, &q3, &v3)?;
+    let q4 = q + (v * A41 + v2 * A42 + v3 * A43) * h;
+    let v4 = v + (k1 * A41 + k2 * A42 + k3 * A43) * h;
+    let k4 = accel(t + C4 * h, &q4, &v4)?;
+    let q5 = q + (v * A51 + v2 * A52 + v3 * A53 + v4 * A54) * h;
+    let v5 = v + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h;
+    let k5 = accel(t + C5 * h, &q5, &v5)?;
+    let q6 = q + (v * A61 + v2 * A62 + v3 * A63 + v4 * A64 + v5 * A65) * h;
+    let v6 = v + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h;
+    let k6 = accel(t + h, &q6, &v6)?;
+    let qn = q + (v * B1 + v3 * B3 + v4 * B4 + v5 * B5 + v6 * B6) * h;
+    let vn = v + (k1 * B1 + k3 * B3 + k4 * B4 + k5 * B5 + k6 * B6) * h;
+    let k7 = accel(t + h, &qn, &vn)?;
+
+    let eq = (v * E1 + v3 * E3 + v4 * E4 + v5 * E5 + v6 * E6 + vn * E7) * h;
+    let ev = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+    Ok(Trial { qn, vn, k7, eq, ev })
+}
+
+/// The step to try at `t`: `h`, or what is left of the span when `h` reaches `t_end` (then
+/// `true`: the last step); a step too small to move `t` is an error.
+fn clipped_step(t: f64, t_end: f64, h: f64) -> Result<(f64, bool), IntegrateError> {
+    let remaining = t_end - t;
+    if h >= remaining {
+        return Ok((remaining, true));
+    }
+    if h <= 8.0 * f64::EPSILON * t.abs().max(t_end.abs()) || !h.is_finite() {
+        return Err(IntegrateError::StepSizeUnderflow { t, h });
+    }
+    Ok((h, false))
+}
+
+/// An accepted step's state put back on the manifold, with how far it was off (recorded) and
+/// what is left after the projection.
+///
+/// Back onto the manifold after every accepted step: the generated equations hold on the
+/// manifold only, and an unprojected state drifts away over long runs. The projection moves the
+/// state by far less than the tolerance; it costs the first-same-as-last evaluation.
+fn onto_manifold<const NQ: usize>(
+    manifolds: &'static [Manifold],
+    tracker: &mut Tracker,
+    qn: V<NQ>,
+    vn: V<NQ>,
+) -> (State<NQ>, LinkErrors) {
+    let (mut pq, mut pv) = (qn, vn);
+    let (before, after) = project_measured(manifolds, &mut pq, &mut pv);
+    tracker.unprojected(before.norm, before.tangency);
+    (State::new_unchecked(manifolds, pq, pv), after)
+}
+
 impl Integrator for DormandPrince {
     fn integrate_until<M, C, O, const NQ: usize, const NU: usize>(
         &self,
@@ -159,20 +304,8 @@ impl Integrator for DormandPrince {
         C: Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU>,
         O: FnMut(f64, &State<NQ>),
     {
+        self.check_settings()?;
         let (rtol, atol) = (self.rtol, self.atol);
-        if !(rtol.is_finite() && atol.is_finite() && rtol >= 0.0 && atol >= 0.0)
-            || rtol + atol == 0.0
-        {
-            return Err(IntegrateError::Tolerance { rtol, atol });
-        }
-        if self.h_max.is_nan()
-            || self.h_max <= 0.0
-            || self.h_initial.is_some_and(|h| !(h.is_finite() && h > 0.0))
-        {
-            return Err(IntegrateError::StepSize {
-                h: self.h_initial.unwrap_or(self.h_max),
-            });
-        }
         check_span(t0, t_end)?;
         check_start(model, initial, t0)?;
         let manifolds: &'static [Manifold] = M::MANIFOLDS;
@@ -199,66 +332,19 @@ impl Integrator for DormandPrince {
         let mut h = match self.h_initial {
             Some(h) => h,
             None => {
-                let d0 = rms(&q, &v, &q, &v, &q, &v, rtol, atol);
-                let d1 = rms(&v, &k1, &q, &v, &q, &v, rtol, atol);
-                let h0 = if d0 < 1e-10 || d1 < 1e-10 {
-                    1e-6
-                } else {
-                    0.01 * d0 / d1
-                }
-                .min(span);
-                let (q1, v1) = (q + v * h0, v + k1 * h0);
-                let a1 = accel(t + h0, &q1, &v1)?;
                 tracker.diag.evaluations += 1;
-                let d2 = rms(&(v1 - v), &(a1 - k1), &q, &v, &q, &v, rtol, atol) / h0;
-                let h1 = if d1.max(d2) <= 1e-15 {
-                    (h0 * 1e-3).max(1e-6)
-                } else {
-                    (0.01 / d1.max(d2)).powf(0.2)
-                };
-                (100.0 * h0).min(h1)
+                starting_step(&accel, t, &q, &v, &k1, span, rtol, atol)?
             }
         }
         .min(self.h_max);
 
         let mut just_rejected = false;
         while t < t_end {
-            if tracker.diag.steps + tracker.diag.rejected_steps >= self.max_steps {
-                return Err(IntegrateError::TooManySteps {
-                    t,
-                    max_steps: self.max_steps,
-                });
-            }
-            let remaining = t_end - t;
-            let last = h >= remaining;
-            if last {
-                h = remaining;
-            } else if h <= 8.0 * f64::EPSILON * t.abs().max(t_end.abs()) || !h.is_finite() {
-                return Err(IntegrateError::StepSizeUnderflow { t, h });
-            }
-
-            let q2 = q + v * (h * A21);
-            let v2 = v + k1 * (h * A21);
-            let k2 = accel(t + C2 * h, &q2, &v2)?;
-            let q3 = q + (v * A31 + v2 * A32) * h;
-            let v3 = v + (k1 * A31 + k2 * A32) * h;
-            let k3 = accel(t + C3 * h, &q3, &v3)?;
-            let q4 = q + (v * A41 + v2 * A42 + v3 * A43) * h;
-            let v4 = v + (k1 * A41 + k2 * A42 + k3 * A43) * h;
-            let k4 = accel(t + C4 * h, &q4, &v4)?;
-            let q5 = q + (v * A51 + v2 * A52 + v3 * A53 + v4 * A54) * h;
-            let v5 = v + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h;
-            let k5 = accel(t + C5 * h, &q5, &v5)?;
-            let q6 = q + (v * A61 + v2 * A62 + v3 * A63 + v4 * A64 + v5 * A65) * h;
-            let v6 = v + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h;
-            let k6 = accel(t + h, &q6, &v6)?;
-            let qn = q + (v * B1 + v3 * B3 + v4 * B4 + v5 * B5 + v6 * B6) * h;
-            let vn = v + (k1 * B1 + k3 * B3 + k4 * B4 + k5 * B5 + k6 * B6) * h;
-            let k7 = accel(t + h, &qn, &vn)?;
+            self.check_budget(tracker.diag.steps + tracker.diag.rejected_steps, t)?;
+            let (clipped, last) = clipped_step(t, t_end, h)?;
+            h = clipped;
+            let Trial { qn, vn, k7, eq, ev } = trial(&accel, t, h, &q, &v, &k1)?;
             tracker.diag.evaluations += 6;
-
-            let eq = (v * E1 + v3 * E3 + v4 * E4 + v5 * E5 + v6 * E6 + vn * E7) * h;
-            let ev = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
             let err = rms(&eq, &ev, &q, &v, &qn, &vn, rtol, atol);
             if !err.is_finite() {
                 // An overflowing trial step: shrink until the step size underflows.
@@ -271,14 +357,7 @@ impl Integrator for DormandPrince {
             if err <= 1.0 {
                 t = if last { t_end } else { t + h };
                 tracker.diag.steps += 1;
-                let (mut pq, mut pv) = (qn, vn);
-                let (before, after) = project_measured(manifolds, &mut pq, &mut pv);
-                tracker.unprojected(before.norm, before.tangency);
-                // Back onto the manifold after every accepted step: the generated equations hold
-                // on the manifold only, and an unprojected state drifts away over long runs. The
-                // projection moves the state by far less than the tolerance; it costs the
-                // first-same-as-last evaluation.
-                let out = State::new_unchecked(manifolds, pq, pv);
+                let (out, after) = onto_manifold(manifolds, &mut tracker, qn, vn);
                 q = *out.q();
                 v = *out.qd();
                 k1 = if q == qn && v == vn {
@@ -300,11 +379,9 @@ impl Integrator for DormandPrince {
                 h *= fac.min(1.0);
             }
         }
-        let state = {
-            let (mut q, mut v) = (q, v);
-            project_ambient(manifolds, &mut q, &mut v);
-            State::new_unchecked(manifolds, q, v)
-        };
+        let (mut q, mut v) = (q, v);
+        project_ambient(manifolds, &mut q, &mut v);
+        let state = State::new_unchecked(manifolds, q, v);
         tracker.finish(model, state.q(), state.qd());
         Ok(Run {
             t,

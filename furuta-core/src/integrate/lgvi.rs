@@ -559,40 +559,7 @@ where
         // by link, so the Jacobian is assembled as Fᵀ T X with X = (∂chord/∂W) F and
         // T = ∂(hkp − mv)/∂chord: only products of a dense matrix with a block-diagonal one.
         //
-        // X, block-diagonal (zero columns at the normal slots), and D = P̃ / (2c), with
-        // ∂q̃ = D X, ∂c_i = q̃_iᵀ X_i / 2.
-        let mut x = SMatrix::<f64, NQ, NQ>::zeros();
-        let mut d = SMatrix::<f64, NQ, NQ>::zeros();
-        for (_, o, m) in offsets(M::MANIFOLDS) {
-            let n = m.ambient();
-            let wi = e.disp.rows(o, n);
-            let phi = wi.norm();
-            let (_, b) = chord_coefficients(phi);
-            let beta = chord_beta(phi);
-            let qi = self.q.rows(o, n);
-            let qt = e.qt.rows(o, n);
-            let half_ic = 0.5 * e.inv_c[o];
-            // ∂chord_i/∂W_i = b I − b q Wᵀ + β W Wᵀ, times the link's frame block.
-            for r in 0..n {
-                for c in 0..n {
-                    let identity = if r == c { 1.0 } else { 0.0 };
-                    d[(o + r, o + c)] = half_ic * (identity - qt[r] * qt[c]);
-                }
-            }
-            for r in 0..n {
-                for c in 0..n {
-                    let mut acc = 0.0;
-                    for k in 0..n {
-                        let mut dcw = -b * qi[r] * wi[k] + beta * wi[r] * wi[k];
-                        if r == k {
-                            dcw += b;
-                        }
-                        acc += dcw * self.frame[(o + k, o + c)];
-                    }
-                    x[(o + r, o + c)] = if Self::NORMAL[o + c] { 0.0 } else { acc };
-                }
-            }
-        }
+        let (x, d) = self.chord_derivatives(e);
         // ∂(M v)/∂chord = (∂(M q̇)/∂q) D + M / h, ∂K/∂chord = (∂K/∂q) D + (∂K/∂q̇) / h.
         let ih = 1.0 / h;
         let g_mv = right_block_mul(M::MANIFOLDS, &self.model.momentum_jacobian(&e.qt, &e.v), &d)
@@ -638,7 +605,51 @@ where
             }
         }
         // J = Fᵀ T X; identity on the normal slots.
-        let tx = right_block_mul(M::MANIFOLDS, &t, &x);
+        self.in_frame(&right_block_mul(M::MANIFOLDS, &t, &x))
+    }
+
+    /// `X = (∂chord/∂W) F`, block-diagonal (zero columns at the normal slots), and
+    /// `D = P̃ / (2c)`, with `∂q̃ = D X`, `∂c_i = q̃_iᵀ X_i / 2`, at the evaluation `e`.
+    #[inline]
+    fn chord_derivatives(&self, e: &Eval<NQ, NU>) -> (SMatrix<f64, NQ, NQ>, SMatrix<f64, NQ, NQ>) {
+        let mut x = SMatrix::<f64, NQ, NQ>::zeros();
+        let mut d = SMatrix::<f64, NQ, NQ>::zeros();
+        for (_, o, m) in offsets(M::MANIFOLDS) {
+            let n = m.ambient();
+            let wi = e.disp.rows(o, n);
+            let phi = wi.norm();
+            let (_, b) = chord_coefficients(phi);
+            let beta = chord_beta(phi);
+            let qi = self.q.rows(o, n);
+            let qt = e.qt.rows(o, n);
+            let half_ic = 0.5 * e.inv_c[o];
+            // ∂chord_i/∂W_i = b I − b q Wᵀ + β W Wᵀ, times the link's frame block.
+            for r in 0..n {
+                for c in 0..n {
+                    let identity = if r == c { 1.0 } else { 0.0 };
+                    d[(o + r, o + c)] = half_ic * (identity - qt[r] * qt[c]);
+                }
+            }
+            for r in 0..n {
+                for c in 0..n {
+                    let mut acc = 0.0;
+                    for k in 0..n {
+                        let mut dcw = -b * qi[r] * wi[k] + beta * wi[r] * wi[k];
+                        if r == k {
+                            dcw += b;
+                        }
+                        acc += dcw * self.frame[(o + k, o + c)];
+                    }
+                    x[(o + r, o + c)] = if Self::NORMAL[o + c] { 0.0 } else { acc };
+                }
+            }
+        }
+        (x, d)
+    }
+
+    /// `Fᵀ TX` (the rows in the links' frames) with the identity on the normal slots.
+    #[inline]
+    fn in_frame(&self, tx: &SMatrix<f64, NQ, NQ>) -> SMatrix<f64, NQ, NQ> {
         let mut j = SMatrix::<f64, NQ, NQ>::zeros();
         for (_, o, m) in offsets(M::MANIFOLDS) {
             let n = m.ambient();

@@ -244,38 +244,8 @@ where
     let qd = numbers(obj, "qdot")?.ok_or("qdot is missing")?;
     state::check_len("q", &q, NQ, name, M::MANIFOLDS)?;
     state::check_len("qdot", &qd, NQ, name, M::MANIFOLDS)?;
-    let u = match numbers(obj, "u")? {
-        Some(u) if u.len() == NU => u,
-        Some(u) => {
-            return Err(format!(
-                "u has {} components, {name} has {}",
-                u.len(),
-                state::torques_phrase(state::meta::<M, NQ, NU>().torques)
-            ))
-        }
-        None if NU == 0 => Vec::new(),
-        None => {
-            return Err(format!(
-                "u is missing: {name} has {}; give \"u\": [...]",
-                state::torques_phrase(state::meta::<M, NQ, NU>().torques)
-            ))
-        }
-    };
-    let mut model = base.clone();
-    if let Some(params) = obj.get("params") {
-        let Value::Object(params) = params else {
-            return Err(format!(
-                "params must be an object {{\"name\": value, ...}}, not {}",
-                short(params)
-            ));
-        };
-        for (key, v) in params {
-            let Some(x) = v.as_f64() else {
-                return Err(format!("parameter {key} = {} is not a number", short(v)));
-            };
-            state::set_parameter(&mut model, name, key, x)?;
-        }
-    }
+    let u = inputs::<M, NQ, NU>(obj, name)?;
+    let model = with_params(base, name, obj)?;
     state::check_unit("q", &q, links)?;
     state::check_tangent("qdot", &q, &qd, links)?;
 
@@ -292,32 +262,7 @@ where
     }
     let parts: Vec<String> = qdd.iter().map(|&x| json_number(x)).collect();
     let jac = if jacobian {
-        let j = model.forward_dynamics_jacobians(&q, &qd, &u);
-        if !j
-            .q
-            .iter()
-            .chain(j.qd.iter())
-            .chain(j.u.iter())
-            .all(|x| x.is_finite())
-        {
-            return Err("the Jacobian is not finite: the numbers are too large".to_string());
-        }
-        // Row i is component i of q̈.
-        let rows = |m: &[f64], cols: usize| -> String {
-            let rs: Vec<String> = (0..NQ)
-                .map(|r| {
-                    let row: Vec<String> = (0..cols).map(|c| json_number(m[r + NQ * c])).collect();
-                    format!("[{}]", row.join(","))
-                })
-                .collect();
-            format!("[{}]", rs.join(","))
-        };
-        format!(
-            ",\"jacobian\":{{\"q\":{},\"qdot\":{},\"u\":{}}}",
-            rows(j.q.as_slice(), NQ),
-            rows(j.qd.as_slice(), NQ),
-            rows(j.u.as_slice(), NU)
-        )
+        jacobian_json(&model.forward_dynamics_jacobians(&q, &qd, &u))?
     } else {
         String::new()
     };
@@ -325,5 +270,88 @@ where
         "{{\"qddot\":[{}],\"energy\":{}{jac}}}",
         parts.join(","),
         json_number(energy)
+    ))
+}
+
+/// The line's `u`: as many components as the model has inputs (none may be omitted when it has
+/// none).
+fn inputs<M, const NQ: usize, const NU: usize>(
+    obj: &serde_json::Map<String, Value>,
+    name: &str,
+) -> Result<Vec<f64>, String>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    match numbers(obj, "u")? {
+        Some(u) if u.len() == NU => Ok(u),
+        Some(u) => Err(format!(
+            "u has {} components, {name} has {}",
+            u.len(),
+            state::torques_phrase(state::meta::<M, NQ, NU>().torques)
+        )),
+        None if NU == 0 => Ok(Vec::new()),
+        None => Err(format!(
+            "u is missing: {name} has {}; give \"u\": [...]",
+            state::torques_phrase(state::meta::<M, NQ, NU>().torques)
+        )),
+    }
+}
+
+/// The model with the line's `params` set on a copy of `base`.
+fn with_params<M, const NQ: usize, const NU: usize>(
+    base: &M,
+    name: &str,
+    obj: &serde_json::Map<String, Value>,
+) -> Result<M, String>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    let mut model = base.clone();
+    if let Some(params) = obj.get("params") {
+        let Value::Object(params) = params else {
+            return Err(format!(
+                "params must be an object {{\"name\": value, ...}}, not {}",
+                short(params)
+            ));
+        };
+        for (key, v) in params {
+            let Some(x) = v.as_f64() else {
+                return Err(format!("parameter {key} = {} is not a number", short(v)));
+            };
+            state::set_parameter(&mut model, name, key, x)?;
+        }
+    }
+    Ok(model)
+}
+
+/// The `"jacobian"` member of an answer (row `i` is component `i` of `q̈`), or the error of a
+/// Jacobian that is not finite.
+fn jacobian_json<const NQ: usize, const NU: usize>(
+    j: &furuta::Jacobians<f64, NQ, NU>,
+) -> Result<String, String> {
+    if !j
+        .q
+        .iter()
+        .chain(j.qd.iter())
+        .chain(j.u.iter())
+        .all(|x| x.is_finite())
+    {
+        return Err("the Jacobian is not finite: the numbers are too large".to_string());
+    }
+    // Row i is component i of q̈.
+    let rows = |m: &[f64], cols: usize| -> String {
+        let rs: Vec<String> = (0..NQ)
+            .map(|r| {
+                let row: Vec<String> = (0..cols).map(|c| json_number(m[r + NQ * c])).collect();
+                format!("[{}]", row.join(","))
+            })
+            .collect();
+        format!("[{}]", rs.join(","))
+    };
+    Ok(format!(
+        ",\"jacobian\":{{\"q\":{},\"qdot\":{},\"u\":{}}}",
+        rows(j.q.as_slice(), NQ),
+        rows(j.qd.as_slice(), NQ),
+        rows(j.u.as_slice(), NU)
     ))
 }

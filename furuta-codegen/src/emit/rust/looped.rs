@@ -12,7 +12,7 @@
 //! looped methods run on every scalar and lane type the unrolled ones run on.
 
 use super::body::Body;
-use super::derivatives::{variables, Derivatives};
+use super::derivatives::{variables, Derivatives, Var};
 use super::reduced::{accelerations, bind_system, link_idents, reduced_offsets, tangent_map};
 use super::solve::Plan;
 use super::{from_entries, mat_ty, vec_ty, EmitCtx, Method};
@@ -295,27 +295,10 @@ fn direct_terms(
     terms
 }
 
-/// `forward_dynamics_jacobians` with looped solves: `A ∂w/∂x = ∂c/∂x − (∂A/∂x) w` for every
-/// variable at once (the right-hand sides straight-line, then the substitutions of the one
-/// factorisation in loops over all of them together), and the tangent maps `B ∂w/∂x` in a
-/// loop over the variables.
-pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
-    let nq = ctx.nq;
-    let nu = names.inputs.len();
-    let vars = variables(ctx, mech, nu);
-    let nv = vars.len();
-    let d = Derivatives::new(&Plan::full(&mech.reduced).system(&mech.reduced), &vars);
-    let mut b = Body::new(names);
-    let refs: Vec<&Poly> = d.polys.iter().collect();
-    let s = solve_system(&mut b, mech, &refs);
-    let n = s.w.len();
-    let ids = link_idents(&mut b, names, mech);
-    let qdd = accelerations(&mut b, mech, &ids, &s.speeds, &s.w);
-    let zero = b.konst(&Coeff::from_integer(0.into()));
-    let two = b.konst(&Coeff::from_integer(2.into()));
-    // The right-hand sides, one row of `_r` per variable.
-    let mut rhs_stores = Vec::new();
-    for vi in 0..nv {
+/// The right-hand sides `∂c/∂x − (∂A/∂x) w`, one column of `_r` per variable, as stores.
+fn rhs_stores(b: &mut Body, d: &Derivatives, s: &Solved, n: usize) -> Vec<TokenStream> {
+    let mut stores = Vec::new();
+    for vi in 0..d.dc.len() {
         let mut terms: Vec<Vec<(bool, TokenStream)>> = vec![Vec::new(); n];
         for (i, slot) in d.dc[vi].iter().enumerate() {
             if let Some(k) = slot {
@@ -334,13 +317,23 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
             }
         }
         for (i, t) in terms.into_iter().enumerate() {
-            if let Some(e) = super::solve::signed_sum(&mut b, t) {
-                rhs_stores.push(quote!(_r[#i][#vi] = #e;));
+            if let Some(e) = super::solve::signed_sum(b, t) {
+                stores.push(quote!(_r[#i][#vi] = #e;));
             }
         }
     }
-    // B ∂w/∂x for variable `_v`, in ambient rows, from column `_v` of `_r`.
-    let woff = reduced_offsets(mech);
+    stores
+}
+
+/// `B ∂w/∂x` for the variable `_v`, in ambient rows, from column `_v` of `_r` (the body of the
+/// loop over the variables), and the operations of one pass.
+fn tangent_column(
+    ctx: &EmitCtx,
+    names: &Names,
+    mech: &Mechanics,
+    ids: &[(Vec<proc_macro2::Ident>, Vec<proc_macro2::Ident>)],
+    woff: &[usize],
+) -> (Vec<TokenStream>, OpCount) {
     let mut tangent_ops = Body::new(names);
     let mut column = Vec::new();
     for (li, (q, _)) in ids.iter().enumerate() {
@@ -358,8 +351,22 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
             }
         }
     }
-    let (_, tangent_ops) = tangent_ops.finish(ctx);
-    // The terms beside B ∂w/∂x, variable by variable.
+    let (_, ops) = tangent_ops.finish(ctx);
+    (column, ops)
+}
+
+/// The terms of `∂q̈/∂x` beside `B ∂w/∂x`, variable by variable, as updates of `_jac`.
+#[allow(clippy::too_many_arguments)]
+fn direct_stores(
+    b: &mut Body,
+    ctx: &EmitCtx,
+    mech: &Mechanics,
+    vars: &[Var],
+    ids: &[(Vec<proc_macro2::Ident>, Vec<proc_macro2::Ident>)],
+    s: &Solved,
+    woff: &[usize],
+    two: &TokenStream,
+) -> Vec<TokenStream> {
     let mut direct = Vec::new();
     for (vi, v) in vars.iter().enumerate() {
         for (li, (q, qdn)) in ids.iter().enumerate() {
@@ -372,7 +379,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
                     qd: qdn,
                     speed: &s.speeds[li],
                 };
-                let terms = direct_terms(&mut b, v.sym, li, k, &link, &two);
+                let terms = direct_terms(b, v.sym, li, k, &link, two);
                 for (neg, t) in terms {
                     let e = if neg {
                         b.sub(&quote!(_jac[#vi][#row]), &t)
@@ -384,6 +391,31 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
             }
         }
     }
+    direct
+}
+
+/// `forward_dynamics_jacobians` with looped solves: `A ∂w/∂x = ∂c/∂x − (∂A/∂x) w` for every
+/// variable at once (the right-hand sides straight-line, then the substitutions of the one
+/// factorisation in loops over all of them together), and the tangent maps `B ∂w/∂x` in a
+/// loop over the variables.
+pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    let nq = ctx.nq;
+    let nu = names.inputs.len();
+    let vars = variables(ctx, mech, nu);
+    let nv = vars.len();
+    let d = Derivatives::new(&Plan::full(&mech.reduced).system(&mech.reduced), &vars);
+    let mut b = Body::new(names);
+    let refs: Vec<&Poly> = d.polys.iter().collect();
+    let s = solve_system(&mut b, mech, &refs);
+    let n = s.w.len();
+    let ids = link_idents(&mut b, names, mech);
+    let qdd = accelerations(&mut b, mech, &ids, &s.speeds, &s.w);
+    let zero = b.konst(&Coeff::from_integer(0.into()));
+    let two = b.konst(&Coeff::from_integer(2.into()));
+    let rhs_stores = rhs_stores(&mut b, &d, &s, n);
+    let woff = reduced_offsets(mech);
+    let (column, tangent_ops) = tangent_column(ctx, names, mech, &ids, &woff);
+    let direct = direct_stores(&mut b, ctx, mech, &vars, &ids, &s, &woff, &two);
     let ret_qdd = from_entries(ctx, nq, 1, qdd);
     let (body, ops) = b.finish(ctx);
     let solve_all = substitute_many(n);

@@ -2,7 +2,7 @@
 //! |q̇_i|² q_i` from its solution `w`.
 
 use super::body::Body;
-use super::solve::{combine, Plan};
+use super::solve::{combine, Plan, Solved};
 use super::EmitCtx;
 use crate::check::{Checked, Manifold};
 use crate::emit::names::Names;
@@ -101,8 +101,47 @@ pub(super) fn bind_system(
         b.bind_named(&nm, e);
         c[*i] = Some(quote!(#nm));
     }
+    let (inv_mu, back_a, back_c, k) = bind_back(b, &sol, plan, &roots, nz_c);
+    debug_assert_eq!(k, nz_b);
+    let speeds: Vec<Ident> = (0..mech.links.len())
+        .map(|li| {
+            let e = b.expr(roots[nz_b + li]);
+            let nm = format_ident!("_v{}", li);
+            b.bind_named(&nm, e);
+            nm
+        })
+        .collect();
+    (
+        System {
+            a,
+            c,
+            speeds,
+            inv_mu,
+            back_a,
+            back_c,
+        },
+        roots[nz_v..].to_vec(),
+    )
+}
+
+/// The back substitution's parts bound as locals: per eliminated block `1/μ` (`_inv_mu…`),
+/// then its rows of `A_k,kept` and `c_k`, whose roots start at `roots[k]`; returns them and the
+/// index after the last.
+#[allow(clippy::type_complexity)]
+fn bind_back(
+    b: &mut Body,
+    sol: &Solved,
+    plan: &Plan,
+    roots: &[Id],
+    mut k: usize,
+) -> (
+    Vec<TokenStream>,
+    Vec<Vec<Vec<Option<TokenStream>>>>,
+    Vec<Vec<Option<TokenStream>>>,
+    usize,
+) {
+    let label = &plan.kept;
     let (mut inv_mu, mut back_a, mut back_c) = (Vec::new(), Vec::new(), Vec::new());
-    let mut k = nz_c;
     for (bi, (_, rows, cs)) in sol.back.iter().enumerate() {
         let e = b.reciprocal(roots[k]);
         let nm = format_ident!("_inv_mu{}", bi);
@@ -134,26 +173,7 @@ pub(super) fn bind_system(
         back_a.push(ba);
         back_c.push(bc);
     }
-    debug_assert_eq!(k, nz_b);
-    let speeds: Vec<Ident> = (0..mech.links.len())
-        .map(|li| {
-            let e = b.expr(roots[nz_b + li]);
-            let nm = format_ident!("_v{}", li);
-            b.bind_named(&nm, e);
-            nm
-        })
-        .collect();
-    (
-        System {
-            a,
-            c,
-            speeds,
-            inv_mu,
-            back_a,
-            back_c,
-        },
-        roots[nz_v..].to_vec(),
-    )
+    (inv_mu, back_a, back_c, k)
 }
 
 /// The operations of the reduced system as `forward_dynamics` binds it (`A`, `c`, `|q̇_i|²`
