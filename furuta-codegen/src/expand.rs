@@ -34,7 +34,7 @@ pub fn derive(input: TokenStream) -> Result<Derived, syn::Error> {
     derive_within(input, limits::MAX_TERM_OPS)
 }
 
-/// [`derive`] with a budget of `ops` polynomial term operations instead of
+/// [`derive()`] with a budget of `ops` polynomial term operations instead of
 /// [`limits::MAX_TERM_OPS`] (the other limits of [`limits`] are fixed).
 ///
 /// ```

@@ -93,7 +93,7 @@ pub struct Reduced {
     /// The right-hand side `c`.
     pub c: PMat,
     /// The elimination of its constant `μ I` diagonal blocks, when some block qualifies (the
-    /// emitter decides whether to use it; see [`eliminate`]).
+    /// emitter decides whether to use it; see `mechanics/eliminate.rs`).
     pub elimination: Option<Elimination>,
 }
 

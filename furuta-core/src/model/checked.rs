@@ -8,7 +8,7 @@ use super::Model;
 use crate::state::{all_finite, State, StateError};
 
 /// Checks every parameter of `model` against its declared kind
-/// ([`ParameterKind::accepts`]).
+/// ([`ParameterKind::accepts`](crate::ParameterKind::accepts)).
 ///
 /// # Errors
 /// [`StateError::InvalidParameter`] for the first invalid one.

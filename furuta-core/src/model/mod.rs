@@ -160,7 +160,7 @@ pub struct Jacobians<T, const NQ: usize, const NU: usize> {
 /// unchecked, zero-cost fast path (straight-line arithmetic, no branches, no allocation). Code
 /// that takes states or parameters from outside goes through the checked entry points of
 /// [`crate::state`] ([`State`](crate::state::State)'s constructors,
-/// [`checked_forward_dynamics`](crate::state::checked_forward_dynamics)) or the integrators,
+/// [`crate::state::checked_forward_dynamics`]) or the integrators,
 /// which validate once and then call these methods.
 ///
 /// ```

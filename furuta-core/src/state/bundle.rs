@@ -39,7 +39,7 @@ pub struct State<const NQ: usize> {
 /// # Construction
 impl<const NQ: usize> State<NQ> {
     /// Checks the configuration as [`Config::new`] does, and that every link's velocity is finite
-    /// and tangent within [`TANGENCY_TOLERANCE`]; keeps the vectors as given.
+    /// and tangent within [`TANGENCY_TOLERANCE`](super::TANGENCY_TOLERANCE); keeps the vectors as given.
     ///
     /// # Errors
     /// [`StateError::Dimension`], [`StateError::Link`] or [`StateError::NonFiniteVelocity`].

@@ -50,7 +50,7 @@ pub struct Config<const NQ: usize> {
 /// # Construction
 impl<const NQ: usize> Config<NQ> {
     /// Checks that the layout has `NQ` ambient coordinates and every link is finite and of unit
-    /// norm within [`UNIT_TOLERANCE`]; keeps `q` as given.
+    /// norm within [`UNIT_TOLERANCE`](super::UNIT_TOLERANCE); keeps `q` as given.
     ///
     /// # Errors
     /// [`StateError::Dimension`] or [`StateError::Link`].

@@ -1,7 +1,7 @@
 //! Values given from outside as plain slices and names (the command line's arguments, the
 //! Python package's arrays), checked with messages that name the link and show the numbers.
 //!
-//! The rules are those of the typed constructors ([`check_point`](super::check_point),
+//! The rules are those of the typed constructors ([`super::check_point`],
 //! [`check_tangent`](super::check_tangent)); this module only adds the wording, the layout
 //! checks of slices whose length is not known at compile time, parameters set by name, and the
 //! lenient reading of an initial state ([`initial_state`]).

@@ -1,13 +1,13 @@
 //! Points of S¹ and S², their tangent vectors, and the configuration and state of a model.
 //!
-//! The generated [`Model`] methods take raw ambient vectors and trust them: they are the
+//! The generated [`Model`](crate::Model) methods take raw ambient vectors and trust them: they are the
 //! unchecked, zero-cost fast path. The types here carry the invariants instead:
 //!
 //! - [`S1Point`] / [`S2Point`] (aliases of [`SpherePoint`]) are unit vectors of R² / R³;
 //! - [`S1Tangent`] / [`S2Tangent`] (aliases of [`SphereTangent`]) are vectors tangent to such a
 //!   point;
 //! - [`Config`] is a point of a product of spheres laid out as a model's
-//!   [`MANIFOLDS`](Model::MANIFOLDS), stacked link by link in one ambient `SVector<f64, NQ>`;
+//!   [`MANIFOLDS`](crate::Model::MANIFOLDS), stacked link by link in one ambient `SVector<f64, NQ>`;
 //! - [`State`] is a point of its tangent bundle: a [`Config`] and a velocity tangent to every link.
 //!
 //! Each type has a checked constructor (`new`, returning a [`Result`]), a renormalising or

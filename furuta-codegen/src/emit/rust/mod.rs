@@ -2,10 +2,10 @@
 //!
 //! Every output polynomial is built, factored, into one graph per function ([`body`]); a node
 //! used more than once becomes a `let`, everything else is inlined. The forward dynamics
-//! ([`forward`]) and its Jacobians ([`jacobians`]) end with an unrolled LDLᵀ solve ([`solve`])
-//! of the reduced system ([`reduced`]), in a fill-reducing order, whose structural zeros are
+//! (`forward.rs`) and its Jacobians (`jacobians.rs`) end with an unrolled LDLᵀ solve (`solve.rs`)
+//! of the reduced system (`reduced.rs`), in a fill-reducing order, whose structural zeros are
 //! skipped; above [`LOOP_THRESHOLD`] unknowns that solve runs in loops over stack arrays
-//! instead ([`looped`]); [`methods`] assembles every method of the generated `impl`.
+//! instead (`looped.rs`); [`methods()`] assembles every method of the generated `impl`.
 
 pub mod body;
 mod derivatives;
