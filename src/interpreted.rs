@@ -351,10 +351,11 @@ impl<const LINKS: u32, const NL: usize, const NQ: usize, const NU: usize> Model<
 pub trait Visitor {
     /// What the visit returns.
     type Output;
-    /// Called with the model at the file's default parameters.
+    /// Called with the model at the file's default parameters (`'static`: it owns its
+    /// program, so a visitor may box it as a trait object).
     fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Self::Output
     where
-        M: Model<NQ, NU, Scalar = f64> + Send + Sync;
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static;
 }
 
 /// The most links and inputs [`visit`] dispatches over.

@@ -23,6 +23,7 @@
 pub use furuta_core::*;
 pub use furuta_models as models;
 
+pub mod fmu;
 #[cfg(feature = "interpret")]
 pub mod interpreted;
 

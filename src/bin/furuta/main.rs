@@ -17,6 +17,7 @@ pub(crate) mod control;
 mod demo;
 pub(crate) mod eval;
 pub(crate) mod flags;
+mod fmu;
 mod json;
 mod linearize;
 mod list;
@@ -117,6 +118,9 @@ enum Command {
     New(new::NewArgs),
     /// Run the DSL compiler on a model file and print its diagnostics with source snippets.
     Check(check::CheckArgs),
+    /// Write an FMI 2.0 co-simulation FMU of a model (for Simulink, OpenModelica, Dymola,
+    /// FMPy): the manifold integrator inside, parameters, inputs and the state as variables.
+    Fmu(Box<fmu::FmuArgs>),
 }
 
 /// Arguments of `show`.
@@ -174,6 +178,7 @@ pub fn main() -> ExitCode {
         Command::Animate(a) => animate::run(&a),
         Command::New(a) => new::run(&a),
         Command::Check(a) => check::run(&a),
+        Command::Fmu(a) => fmu::run(&a),
     };
     match result {
         Ok(()) | Err(Failure::Closed) => ExitCode::SUCCESS,
