@@ -2,7 +2,8 @@
 //! (the same integrator run by `Plan`, energy measured at every step, no output), in the same
 //! run: for the compiled conventional and lab models and for the conventional model's file
 //! interpreted, with one internal step per `fmi2DoStep` (the worst case: every call pays the
-//! restart) and with ten. Prints the ratios FMU / simulate (1 = as fast).
+//! restart) and with ten. Prints the ratios of steps per second, FMU / simulate (1 = as fast,
+//! 0.5 = half as fast; the goal is at least 0.5).
 //!
 //! `cargo bench -p furuta-fmu --bench fmu` (release). Times are the best of a few repetitions.
 
@@ -74,8 +75,9 @@ where
     })
 }
 
-/// Seconds per internal step of `fmi2DoStep` with `per_call` internal steps per call.
-fn fmu(model: &str, integrator: &str, per_call: usize) -> f64 {
+/// Seconds per internal step of `fmi2DoStep` with `per_call` internal steps per call, and the
+/// seconds `fmi2Instantiate` took.
+fn fmu(model: &str, integrator: &str, per_call: usize) -> (f64, f64) {
     let dir = std::env::temp_dir().join(format!("furuta-fmu-bench-{}", std::process::id()));
     let guid = furuta_fmu::testing::write_resources(&dir, model, integrator, DT).expect("writes");
     let callbacks = CallbackFunctions {
@@ -91,7 +93,8 @@ fn fmu(model: &str, integrator: &str, per_call: usize) -> f64 {
     let h = DT * per_call as f64;
     let calls = STEPS / per_call;
     // SAFETY: valid strings and callbacks; the instance is used and freed here.
-    let secs = unsafe {
+    let started = Instant::now();
+    let (secs, instantiate) = unsafe {
         let c: Component = fmi2Instantiate(
             name.as_ptr(),
             CO_SIMULATION,
@@ -102,6 +105,7 @@ fn fmu(model: &str, integrator: &str, per_call: usize) -> f64 {
             0,
         );
         assert!(!c.is_null());
+        let instantiate = started.elapsed().as_secs_f64();
         let secs = best(|| {
             assert_eq!(fmi2Reset(c), Status::Ok);
             assert_eq!(fmi2EnterInitializationMode(c), Status::Ok);
@@ -115,18 +119,18 @@ fn fmu(model: &str, integrator: &str, per_call: usize) -> f64 {
             start.elapsed().as_secs_f64() / STEPS as f64
         });
         fmi2FreeInstance(c);
-        secs
+        (secs, instantiate)
     };
     let _ = std::fs::remove_dir_all(&dir);
-    secs
+    (secs, instantiate)
 }
 
 fn main() {
     let conventional_file = furuta::models::MODELS[0].source;
     println!("steps/s of fmi2DoStep against furuta simulate's integration (Plan, no output)");
     println!(
-        "{:<24} {:<6} {:>14} {:>14} {:>8} {:>14} {:>8}",
-        "model", "method", "simulate", "FMU 1/call", "ratio", "FMU 10/call", "ratio"
+        "{:<26} {:<6} {:>12} {:>12} {:>7} {:>12} {:>7} {:>12}",
+        "model", "method", "simulate", "FMU 1/call", "ratio", "FMU 10/call", "ratio", "instantiate"
     );
     for (label, model) in [
         ("conventional", "conventional"),
@@ -142,15 +146,16 @@ fn main() {
             } else {
                 furuta::models::visit(model, Baseline(method)).expect("a model")
             };
-            let one = fmu(model, name, 1);
-            let ten = fmu(model, name, 10);
+            let (one, first) = fmu(model, name, 1);
+            let (ten, _) = fmu(model, name, 10);
             println!(
-                "{label:<24} {name:<6} {:>14.3e} {:>14.3e} {:>8.2} {:>14.3e} {:>8.2}",
+                "{label:<26} {name:<6} {:>12.3e} {:>12.3e} {:>7.2} {:>12.3e} {:>7.2} {:>10.1} ms",
                 1.0 / base,
                 1.0 / one,
                 base / one,
                 1.0 / ten,
-                base / ten
+                base / ten,
+                first * 1e3
             );
         }
     }

@@ -312,6 +312,15 @@ def test_bad_calls_return_errors_and_the_process_survives(cli, tmp_path):
     slave.doStep(0.0, 0.01)
     q = slave.getReal([refs["q2_1"], refs["q2_2"], refs["constraint_error"]])
     assert q[1] == pytest.approx(-1.0) and q[2] < 1e-14
+    # fmi2Reset: the defaults and the description's start values again.
+    slave.setReal([refs["m2"], refs["u"]], [0.3, 0.2])
+    slave.reset()
+    expect_error(slave.getReal, [refs["m2"]])  # instantiated: nothing to read yet
+    slave.enterInitializationMode()
+    start = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
+    names = ["m2", "u", "q1_1", "q1_2", "q2_1", "q2_2", "qdot2_2"]
+    assert slave.getReal([refs[k] for k in names]) == [start[k] for k in names]
+    slave.exitInitializationMode()
     slave.terminate()
     slave.freeInstance()
 
