@@ -72,11 +72,18 @@ SEGMENT = 0.5  # the input is constant over each half second
 STOP = 5.0
 
 
+_BUILT = {}
+
+
 def build(cli, tmp_path, model, *extra):
-    out = tmp_path / f"{model.replace('/', '_')}.fmu"
-    r = cli(["fmu", model, "--out", str(out), *extra])
-    assert r.returncode == 0, r.stderr
-    return str(out)
+    """The FMU of `furuta fmu MODEL *extra`, written once per test session."""
+    key = (model, *extra)
+    if key not in _BUILT:
+        out = tmp_path / f"{len(_BUILT)}-{pathlib.Path(model).stem}.fmu"
+        r = cli(["fmu", model, "--out", str(out), *extra])
+        assert r.returncode == 0, r.stderr
+        _BUILT[key] = str(out)
+    return _BUILT[key]
 
 
 def shipped(cli):

@@ -162,7 +162,7 @@ fn input_units(source: &str) -> Vec<&'static str> {
 
 /// The shared library: `$FURUTA_FMU_LIB`, or `libfuruta_fmu.so` beside this executable.
 pub fn library() -> Result<PathBuf, Failure> {
-    if let Some(p) = std::env::var_os(LIB_VAR) {
+    if let Some(p) = std::env::var_os(LIB_VAR).filter(|v| !v.is_empty()) {
         let p = PathBuf::from(p);
         if !p.is_file() {
             return Err(Failure::Usage(format!(
