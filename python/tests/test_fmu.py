@@ -352,3 +352,25 @@ def test_the_fmpy_example_runs(cli):
     assert r.returncode == 0, r.stderr
     assert "problems found by fmpy.validate_fmu: none" in r.stdout
     assert "degrees from upright" in r.stdout
+
+
+def test_command_line_mistakes_exit_2_with_one_line(cli, tmp_path):
+    import subprocess
+
+    from conftest import _find_cli
+
+    out = str(tmp_path / "x.fmu")
+    for args, text in [
+        (["fmu", "furutta", "--out", out], "unknown model 'furutta'"),
+        (["fmu", "conventional", "--out", out, "--dt", "-1"], "--dt -1"),
+        (["fmu", "conventional", "--out", out, "--q0", "1,0,0"], "--q0"),
+        (["fmu", "conventional", "--out", out, "--q0", "3,0,0,-1"], "has length"),
+        (["fmu", "conventional", "--out", out, "--integrator", "dopri"], "dopri"),
+    ]:
+        r = cli(args)
+        assert r.returncode == 2 and text in r.stderr and r.stderr.count("\n") == 1, (args, r)
+    env = {**os.environ, "FURUTA_FMU_LIB": str(tmp_path / "nowhere.so")}
+    r = subprocess.run([_find_cli(), "fmu", "conventional", "--out", out], capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 2 and "nowhere.so: no such file" in r.stderr
+    assert not os.path.exists(out)
