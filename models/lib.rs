@@ -30,7 +30,7 @@ pub struct Entry {
 
 /// Something to do with a model chosen by name at run time, monomorphised per model (no dynamic
 /// dispatch on the hot path). Models are plain parameter structs, so they are `Send + Sync` and a
-/// visitor may share one across threads.
+/// visitor may share one across threads, and own their data (`'static`), so a visitor may box one.
 pub trait Visitor {
     /// What the visit returns.
     type Output;
@@ -41,7 +41,11 @@ pub trait Visitor {
         model: M,
     ) -> Self::Output
     where
-        M: furuta_core::Model<NQ, NU, Scalar = f64> + furuta_core::WithScalar<NQ, NU> + Send + Sync;
+        M: furuta_core::Model<NQ, NU, Scalar = f64>
+            + furuta_core::WithScalar<NQ, NU>
+            + Send
+            + Sync
+            + 'static;
 }
 
 macro_rules! models {

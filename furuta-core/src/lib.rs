@@ -42,6 +42,7 @@ pub mod analysis;
 pub mod batch;
 #[cfg(feature = "std")]
 pub mod control;
+pub mod estimate;
 #[cfg(feature = "std")]
 pub mod integrate;
 pub mod model;

@@ -2,6 +2,7 @@
 
 use nalgebra::DMatrix;
 
+use crate::state::{axis, tangent_frame};
 use crate::Manifold;
 
 /// An orthonormal basis of the tangent space of one link at a point, with a name for the
@@ -38,60 +39,20 @@ impl TangentBasis {
     /// vector `q` (its components, ambient length).
     #[must_use]
     pub fn new(manifold: Manifold, link: usize, q: &[f64]) -> Self {
-        let n = manifold.ambient();
-        if let Some(k) = axis(q) {
-            let others: Vec<usize> = (0..n).filter(|&j| j != k).collect();
-            let vectors = DMatrix::from_fn(n, others.len(), |r, c| f64::from(r == others[c]));
-            let names = others
-                .iter()
+        let (n, d) = (manifold.ambient(), manifold.dim());
+        let frame = tangent_frame(manifold, q);
+        let vectors = DMatrix::from_fn(n, d, |r, c| frame[c][r]);
+        let names = if let Some(k) = axis(q) {
+            (0..n)
+                .filter(|&j| j != k)
                 .map(|j| format!("xi{link}{}", j + 1))
-                .collect();
-            return TangentBasis { vectors, names };
-        }
-        match manifold {
-            Manifold::S1 => TangentBasis {
-                vectors: DMatrix::from_column_slice(2, 1, &[-q[1], q[0]]),
-                names: vec![format!("xi{link}")],
-            },
-            Manifold::S2 => {
-                // Project the axis most orthogonal to q, normalise, complete by q × a.
-                let k = (0..3)
-                    .min_by(|&i, &j| q[i].abs().total_cmp(&q[j].abs()))
-                    .unwrap_or(0);
-                let mut a = [-q[k] * q[0], -q[k] * q[1], -q[k] * q[2]];
-                a[k] += 1.0;
-                let na = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                let a = [a[0] / na, a[1] / na, a[2] / na];
-                let b = [
-                    q[1] * a[2] - q[2] * a[1],
-                    q[2] * a[0] - q[0] * a[2],
-                    q[0] * a[1] - q[1] * a[0],
-                ];
-                TangentBasis {
-                    vectors: DMatrix::from_column_slice(
-                        3,
-                        2,
-                        &[a[0], a[1], a[2], b[0], b[1], b[2]],
-                    ),
-                    names: vec![format!("xi{link}a"), format!("xi{link}b")],
-                }
+                .collect()
+        } else {
+            match manifold {
+                Manifold::S1 => vec![format!("xi{link}")],
+                Manifold::S2 => vec![format!("xi{link}a"), format!("xi{link}b")],
             }
-        }
+        };
+        TangentBasis { vectors, names }
     }
-}
-
-/// The index `k` when `q = ±e_k` exactly.
-fn axis(q: &[f64]) -> Option<usize> {
-    let mut found = None;
-    for (i, &x) in q.iter().enumerate() {
-        if x.abs() == 1.0 {
-            if found.is_some() {
-                return None;
-            }
-            found = Some(i);
-        } else if x != 0.0 {
-            return None;
-        }
-    }
-    found
 }

@@ -58,6 +58,7 @@
 mod bundle;
 mod config;
 mod error;
+mod frame;
 #[cfg(feature = "std")]
 pub mod given;
 pub(crate) mod layout;
@@ -67,7 +68,11 @@ pub use bundle::{LinkTangent, State};
 pub use config::{Config, LinkPoint};
 pub use error::{PointError, StateError};
 #[cfg(feature = "std")]
-pub(crate) use layout::{measure, offsets, project_ambient, project_measured, LinkErrors};
+pub(crate) use frame::axis;
+pub(crate) use frame::tangent_frame;
+pub(crate) use layout::project_measured;
+#[cfg(feature = "std")]
+pub(crate) use layout::{measure, offsets, project_ambient, LinkErrors};
 pub(crate) use sphere::all_finite;
 pub use sphere::{
     check_point, check_tangent, S1Point, S1Tangent, S2Point, S2Tangent, SpherePoint, SphereTangent,

@@ -15,6 +15,7 @@ mod basin;
 mod check;
 pub(crate) mod control;
 mod demo;
+pub(crate) mod estimate;
 pub(crate) mod eval;
 pub(crate) mod flags;
 mod json;
@@ -111,6 +112,10 @@ enum Command {
     /// Linearize a model at an equilibrium: one JSON object with the second-order form, the
     /// first-order matrices, eigenvalues, controllability and (with --brackets) accessibility.
     Linearize(linearize::LinearizeArgs),
+    /// Estimate the states of a recording (encoder angles and applied inputs, the CSV of
+    /// `simulate --measurements`) with the extended Kalman filter on the manifold: CSV of t, q̂,
+    /// q̂̇, the S¹ rates and the standard deviation of each local coordinate.
+    Estimate(Box<estimate::EstimateArgs>),
     /// Write a self-contained HTML page animating a run (a CSV of `simulate`) in 3-D.
     Animate(animate::AnimateArgs),
     /// Write a commented model-file skeleton, ready to edit and to `furuta check`.
@@ -172,6 +177,7 @@ pub fn main() -> ExitCode {
         Command::Basin(a) => basin::run(&a),
         Command::Linearize(a) => linearize::run(&a),
         Command::Animate(a) => animate::run(&a),
+        Command::Estimate(a) => estimate::run(&a),
         Command::New(a) => new::run(&a),
         Command::Check(a) => check::run(&a),
     };

@@ -12,6 +12,7 @@ use super::super::control::Weights;
 use super::super::flags::{create, numbers, LimitArg, Params, ParamsArg, WeightArgs};
 use super::super::plot::{ImageFormat, PlotKind};
 use super::super::{unknown_model, Failure};
+use super::sampling::MeasurementsArg;
 
 /// The integrators `--integrator` selects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -130,6 +131,19 @@ pub struct SimulateArgs {
     pub limit: LimitArg,
     #[command(flatten)]
     pub weights: WeightArgs,
+    /// Sample rate [Hz] of the rig's digital loop: the instants --measurements samples (every
+    /// 1/rate, a whole number of steps of --dt; rk4 or lgvi).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub rate: Option<f64>,
+    /// Counts per revolution of the encoders on the S¹ links that --measurements reads (at
+    /// least 4).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub encoder_counts: Option<i64>,
+    /// Write the rig's measurements at --rate here, the CSV `furuta estimate --data` reads: t,
+    /// theta<i> (encoder angle of each S¹ link, quantized to --encoder-counts), q<i>_1..3 (the
+    /// direction of each S² link) and the applied inputs.
+    #[arg(long, value_name = "FILE.csv")]
+    pub measurements: Option<PathBuf>,
 }
 
 /// How a run is integrated: the method, its step and tolerance, and how long, with the end time
@@ -231,6 +245,8 @@ pub struct Sim {
     pub u_max: Option<String>,
     /// `--q` and `--r`.
     pub weights: Weights,
+    /// `--measurements` with `--rate` and `--encoder-counts`.
+    pub measurements: Option<MeasurementsArg>,
 }
 
 impl Sim {
@@ -285,6 +301,12 @@ impl Sim {
         if let Some((path, _, _)) = &plot {
             create("plot", path)?;
         }
+        let measurements = MeasurementsArg::parse(
+            args.measurements.as_ref(),
+            args.rate,
+            args.encoder_counts,
+            &schedule,
+        )?;
         if let Some(path) = &args.animate {
             animate::check_out(path)?;
             create("animate", path)?;
@@ -303,6 +325,7 @@ impl Sim {
             controller: args.controller,
             u_max: args.limit.u_max.clone(),
             weights,
+            measurements,
         })
     }
 }

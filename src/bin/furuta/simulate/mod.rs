@@ -6,6 +6,7 @@
 
 pub(crate) mod args;
 mod law;
+mod sampling;
 mod sink;
 mod summary;
 
@@ -27,6 +28,7 @@ use super::{unknown_model, Failure};
 pub use args::SimulateArgs;
 use args::{Schedule, Sim};
 use law::Law;
+use sampling::Measurements;
 use sink::Sink;
 
 /// Runs `simulate` with `args`.
@@ -245,7 +247,8 @@ impl Sim {
             note(text);
         }
 
-        let header = sink::header(&links);
+        let torques = state::meta::<M, NQ, NU>().torques;
+        let header = sink::header(&links, torques);
         writeln!(self.csv.writer, "{}", header.join(",")).map_err(|e| self.csv.failure(e))?;
         let mut sink = Sink::new(
             &model,
@@ -257,17 +260,30 @@ impl Sim {
             animating,
             self.schedule.t_end,
         );
+        let mut measurements = self
+            .measurements
+            .take()
+            .map(|arg| Measurements::new(arg, &links, torques));
         let start = Instant::now();
+        // The input applied at a state's time (a sampled controller holds it over its period).
+        let applied_at = |t: f64, s: &State<NQ>| law.control(t, s.q(), s.qd());
         let result = self
             .schedule
             .run(&model, &s0, control_law, |t, s: &State<NQ>| {
-                sink.see::<NQ, NU>(t, s)
+                let u = applied_at(t, s);
+                sink.see::<NQ, NU>(t, s, u.as_slice());
+                if let Some(m) = &mut measurements {
+                    m.see(0.0, s.q().as_slice(), u.as_slice());
+                }
             });
         let elapsed = start.elapsed();
         if let Ok(run) = &result {
-            sink.last::<NQ, NU>(run.t, &run.state);
+            sink.last::<NQ, NU>(run.t, &run.state, applied_at(run.t, &run.state).as_slice());
         }
         let recorded = sink.close().map_err(|e| self.csv.failure(e))?;
+        if let Some(m) = measurements {
+            m.close()?;
+        }
         self.csv.writer.flush().map_err(|e| self.csv.failure(e))?;
 
         self.draw(&model, name, &links, recorded.samples.as_ref())?;

@@ -19,12 +19,14 @@ const PROGRESS_AFTER: Duration = Duration::from_millis(500);
 /// Units of the progress bar (it measures simulated time).
 const PROGRESS_UNITS: u64 = 1000;
 
-/// The CSV's header: `t`, the components of `q` and `q̇` link by link, `energy`.
-pub fn header(links: &[Link]) -> Vec<String> {
+/// The CSV's header: `t`, the components of `q` and `q̇` link by link, `energy`, then the
+/// inputs applied at each row's time, named as the model names them (`u`, `V`, …).
+pub fn header(links: &[Link], torques: &[&str]) -> Vec<String> {
     std::iter::once("t".to_string())
         .chain(component_names("q", links))
         .chain(component_names("qdot", links))
         .chain(std::iter::once("energy".to_string()))
+        .chain(torques.iter().map(|s| s.to_string()))
         .collect()
 }
 
@@ -154,7 +156,7 @@ impl<'a, M> Sink<'a, M> {
 }
 
 impl<M> Sink<'_, M> {
-    fn row(&mut self, t: f64, q: &[f64], qd: &[f64], energy: f64) {
+    fn row(&mut self, t: f64, q: &[f64], qd: &[f64], energy: f64, u: &[f64]) {
         if self.error.is_some() {
             return;
         }
@@ -163,7 +165,11 @@ impl<M> Sink<'_, M> {
             for x in q.iter().chain(qd) {
                 write!(self.csv, ",{x:?}")?;
             }
-            writeln!(self.csv, ",{energy:?}")
+            write!(self.csv, ",{energy:?}")?;
+            for x in u {
+                write!(self.csv, ",{x:?}")?;
+            }
+            writeln!(self.csv)
         };
         match write() {
             Ok(()) => self.last_written = Some(t),
@@ -182,15 +188,15 @@ impl<M> Sink<'_, M> {
 }
 
 impl<M> Sink<'_, M> {
-    /// Takes the state `s` at time `t`.
-    pub fn see<const NQ: usize, const NU: usize>(&mut self, t: f64, s: &State<NQ>)
+    /// Takes the state `s` at time `t` and the input `u` applied there.
+    pub fn see<const NQ: usize, const NU: usize>(&mut self, t: f64, s: &State<NQ>, u: &[f64])
     where
         M: Model<NQ, NU, Scalar = f64>,
     {
         let start = Instant::now();
         let energy = self.model.energy(s.q(), s.qd());
         if self.seen.is_multiple_of(self.every) {
-            self.row(t, s.q().as_slice(), s.qd().as_slice(), energy);
+            self.row(t, s.q().as_slice(), s.qd().as_slice(), energy, u);
         }
         if let Some(r) = &mut self.recorder {
             r.push(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0);
@@ -200,14 +206,14 @@ impl<M> Sink<'_, M> {
         self.busy += start.elapsed();
     }
 
-    /// The last state, written and recorded unless it already was.
-    pub fn last<const NQ: usize, const NU: usize>(&mut self, t: f64, s: &State<NQ>)
+    /// The last state and the input there, written and recorded unless it already was.
+    pub fn last<const NQ: usize, const NU: usize>(&mut self, t: f64, s: &State<NQ>, u: &[f64])
     where
         M: Model<NQ, NU, Scalar = f64>,
     {
         let energy = self.model.energy(s.q(), s.qd());
         if self.last_written != Some(t) {
-            self.row(t, s.q().as_slice(), s.qd().as_slice(), energy);
+            self.row(t, s.q().as_slice(), s.qd().as_slice(), energy, u);
         }
         if let Some(r) = &mut self.recorder {
             r.finish(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0);
