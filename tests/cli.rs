@@ -698,7 +698,7 @@ fn simulate_writes_the_csv_header_and_one_row_per_step() {
     let (header, rows) = read_csv(&csv);
     assert_eq!(
         header.join(","),
-        "t,q1_1,q1_2,q2_1,q2_2,qdot1_1,qdot1_2,qdot2_1,qdot2_2,energy"
+        "t,q1_1,q1_2,q2_1,q2_2,qdot1_1,qdot1_2,qdot2_1,qdot2_2,energy,u"
     );
     assert_eq!(rows.len(), 96);
     assert_eq!(rows[0][..9], [0.0, 1.0, 0.0, 0.6, 0.8, 0.0, 1.0, 0.0, 0.0]);
@@ -741,7 +741,7 @@ fn simulate_writes_the_csv_header_and_one_row_per_step() {
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(
         lines[0],
-        "t,q1_1,q1_2,q2_1,q2_2,q2_3,qdot1_1,qdot1_2,qdot2_1,qdot2_2,qdot2_3,energy"
+        "t,q1_1,q1_2,q2_1,q2_2,q2_3,qdot1_1,qdot1_2,qdot2_1,qdot2_2,qdot2_3,energy,u"
     );
     let times: Vec<f64> = lines[1..]
         .iter()
