@@ -51,7 +51,7 @@ pub const DEFAULT_Q_NOISE: f64 = 1e-2;
 /// A running filter whose model and sizes are known only at run time. Measurements stack one
 /// encoder angle per S¹ link (rad) and one direction (3 components) per S² link, in chain
 /// order.
-pub trait DynFilter: Send {
+pub trait DynFilter: Send + Sync {
     /// Predicts over one period with `u_prev` (the input held since the previous sample), unless
     /// `None` (the first sample), then corrects with the measurement `y`; returns the normalized
     /// innovation squared.
@@ -73,7 +73,7 @@ pub trait DynFilter: Send {
 impl<M, const NQ: usize, const NU: usize, const NX: usize, const NY: usize> DynFilter
     for Ekf<M, NQ, NU, NX, NY>
 where
-    M: Model<NQ, NU, Scalar = f64> + Send,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync,
 {
     fn step(&mut self, y: &[f64], u_prev: Option<&[f64]>) -> Result<f64, EstimateError> {
         if y.len() != NY {
@@ -131,7 +131,7 @@ pub fn link_filter<M, const NQ: usize, const NU: usize>(
     y0: &[f64],
 ) -> Option<Result<Box<dyn DynFilter>, EstimateError>>
 where
-    M: Model<NQ, NU, Scalar = f64> + Send + 'static,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
 {
     with_link_sensors(M::MANIFOLDS, Build::<M, NQ, NU> { model, config, y0 })
 }
@@ -144,7 +144,7 @@ struct Build<'a, M, const NQ: usize, const NU: usize> {
 
 impl<M, const NQ: usize, const NU: usize> DimsVisitor for Build<'_, M, NQ, NU>
 where
-    M: Model<NQ, NU, Scalar = f64> + Send + 'static,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
 {
     type Output = Result<Box<dyn DynFilter>, EstimateError>;
 

@@ -324,7 +324,7 @@ impl Visitor for Job {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64> + Send + 'static,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let mut model = base;
         self.params.apply(&mut model, name)?;
