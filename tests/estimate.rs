@@ -3,6 +3,8 @@
 //! `analysis::Chart`, its accuracy against the filtered difference on a swing-up, its bad
 //! inputs.
 
+#![allow(clippy::needless_range_loop)]
+
 use furuta::analysis::{Chart, Equilibrium};
 use furuta::control::{default_torque_limit, Controller, EnergySwingUp, LocalLqr, Supervisor};
 use furuta::estimate::{

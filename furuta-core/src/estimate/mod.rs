@@ -73,6 +73,9 @@
 //! assert!(e_ekf < 0.1 * e_diff, "EKF {e_ekf} rad/s, filtered difference {e_diff} rad/s");
 //! ```
 
+// Index loops over links and tangent coordinates address several arrays at offsets.
+#![allow(clippy::needless_range_loop)]
+
 #[cfg(feature = "std")]
 mod boxed;
 mod difference;

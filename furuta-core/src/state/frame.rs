@@ -14,6 +14,7 @@ use crate::model::Manifold;
 /// - on S¹ otherwise `S q` (rotation by +90°);
 /// - on S² otherwise the projection of the axis most orthogonal to `q`, normalised, then `q × a`.
 #[must_use]
+#[allow(clippy::needless_range_loop)]
 pub(crate) fn tangent_frame(manifold: Manifold, q: &[f64]) -> [[f64; 3]; 2] {
     let n = manifold.ambient();
     let mut frame = [[0.0; 3]; 2];

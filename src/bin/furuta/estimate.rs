@@ -318,6 +318,7 @@ fn output_header(links: &[Link], baseline: bool) -> Vec<String> {
 impl Visitor for Job {
     type Output = Result<(), Failure>;
 
+    #[allow(clippy::needless_range_loop)]
     fn visit<M, const NQ: usize, const NU: usize>(
         mut self,
         name: &'static str,
