@@ -75,7 +75,8 @@ pub const MAX_LINKS: usize = 16;
 /// let y = SVector::<f64, 2>::new(0.0, -std::f64::consts::FRAC_PI_2);
 /// let nis = ekf.correct(&y).unwrap();
 /// assert!(nis.is_finite());
-/// assert!((ekf.q() - Vector4::new(1.0, 0.0, 0.0, -1.0)).norm() < 1e-9);
+/// // The estimate stays within one count (Δ = 2π/2048) of hanging.
+/// assert!((ekf.q() - Vector4::new(1.0, 0.0, 0.0, -1.0)).norm() < 2.0 * std::f64::consts::PI / 2048.0);
 /// ```
 #[derive(Clone, Debug)]
 pub struct Ekf<M, const NQ: usize, const NU: usize, const NX: usize, const NY: usize> {

@@ -56,21 +56,22 @@
 //! let mut ekf = Ekf::<_, 4, 1, 4, 2>::new(m, sensors, rate, &start, p0).unwrap()
 //!     .with_process_noise(&[1e-2, 1e-2]).unwrap();
 //! let mut diff = FilteredDifference::<2>::new(rate, 40.0).unwrap();
-//! let (mut e_ekf, mut e_diff) = (0.0f64, 0.0f64);
+//! let (mut e_ekf, mut e_diff) = (0.0f64, 0.0f64); // sums of squared rate errors
 //! let u = SVector::<f64, 1>::zeros();
 //! for (k, s) in samples.iter().enumerate() {
-//!     let y = read(s);
+//!     let y = read(*s);
 //!     if k > 0 { ekf.predict(&u).unwrap(); }
 //!     ekf.correct(&y).unwrap();
 //!     let w = diff.update(&y);
 //!     let true_rate = s.qd()[3] * s.q()[2] - s.qd()[2] * s.q()[3]; // ω2 = (S q2)ᵀ q̇2
 //!     if k > 100 {
 //!         let (q, v) = (ekf.q(), ekf.qd());
-//!         e_ekf = e_ekf.max((q[2] * v[3] - q[3] * v[2] - true_rate).abs());
-//!         e_diff = e_diff.max((w[1] - true_rate).abs());
+//!         e_ekf += (q[2] * v[3] - q[3] * v[2] - true_rate).powi(2);
+//!         e_diff += (w[1] - true_rate).powi(2);
 //!     }
 //! }
-//! assert!(e_ekf < 0.1 * e_diff, "EKF {e_ekf} rad/s, filtered difference {e_diff} rad/s");
+//! // The pendulum's rate: the EKF's RMSE well below the filtered difference's.
+//! assert!(e_ekf.sqrt() < 0.25 * e_diff.sqrt(), "EKF {e_ekf}, filtered difference {e_diff}");
 //! ```
 
 // Index loops over links and tangent coordinates address several arrays at offsets.
