@@ -48,14 +48,16 @@ impl Sampling {
             )));
         }
         Ok(Sampling {
-            rate,
+            period: 1.0 / rate,
             steps_per_sample: n as usize,
         })
     }
 
-    /// Whether the state after `step` integrator steps is at a sample instant.
-    pub fn is_sample(&self, step: usize) -> bool {
+    /// The time since the start of the sample instant reached after `step` integrator steps,
+    /// `None` between instants.
+    pub fn instant(&self, step: usize) -> Option<f64> {
         step.is_multiple_of(self.steps_per_sample)
+            .then(|| (step / self.steps_per_sample) as f64 * self.period)
     }
 }
 
