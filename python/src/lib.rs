@@ -141,11 +141,7 @@ impl<V: Visitor> Visitor for WithParameters<'_, V> {
         mut model: M,
     ) -> V::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64>
-            + furuta::WithScalar<NQ, NU>
-            + Send
-            + Sync
-            + 'static,
+        M: furuta::Model<NQ, NU, Scalar = f64> + furuta::WithScalar<NQ, NU> + Send + Sync + 'static,
     {
         for (i, v) in self.values.iter().enumerate() {
             model.set_parameter(i, *v);
