@@ -19,10 +19,8 @@ pub(crate) fn tangent_frame(manifold: Manifold, q: &[f64]) -> [[f64; 3]; 2] {
     let n = manifold.ambient();
     let mut frame = [[0.0; 3]; 2];
     if let Some(k) = axis(&q[..n]) {
-        let mut c = 0;
-        for j in (0..n).filter(|&j| j != k) {
+        for (c, j) in (0..n).filter(|&j| j != k).enumerate() {
             frame[c][j] = 1.0;
-            c += 1;
         }
         return frame;
     }
