@@ -398,12 +398,20 @@ fn simulate_lab_dissipates() {
         "",
     );
     assert_eq!(status, Some(0), "{err}");
+    // The energy column by its header (the applied inputs follow it).
+    let column = out
+        .lines()
+        .next()
+        .expect("a header")
+        .split(',')
+        .position(|c| c == "energy")
+        .expect("an energy column");
     let energies: Vec<f64> = out
         .lines()
         .skip(1)
         .map(|l| {
-            l.rsplit(',')
-                .next()
+            l.split(',')
+                .nth(column)
                 .expect("a column")
                 .parse()
                 .expect("a number")
