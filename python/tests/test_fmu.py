@@ -157,8 +157,9 @@ def reference(cli, model, params, start, name, integrator, columns):
         assert r.returncode == 0, r.stderr
         lines = r.stdout.splitlines()
         header = lines[0].split(",")
-        assert header[1:-1] == columns
-        data = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+        n = header.index("energy")  # t, q, qdot, energy, then the applied inputs
+        assert header[1:n] == columns
+        data = np.array([[float(x) for x in line.split(",")[:n + 1]] for line in lines[1:]])
         data[:, 0] += k * SEGMENT
         rows.append(data if k == 0 else data[1:])
         last = data[-1]
