@@ -258,7 +258,7 @@ pub struct Config {
     pub source: Source,
     /// The integrator ([`Method::Lgvi`] or [`Method::Rk4`]).
     pub integrator: Method,
-    /// The largest internal step [s].
+    /// The largest internal step, in seconds.
     pub dt: f64,
     /// The GUID of the model description.
     pub guid: String,
