@@ -111,6 +111,32 @@ class Model:
         tol: float = 1e-10,
     ) -> Dict[str, Any]:
         """`t`, `q`, `qdot`, `energy`, `diagnostics`, `notes`."""
+    def estimator(
+        self,
+        rate: float,
+        encoder_counts: int,
+        q_noise: Optional[ArrayLike] = None,
+        direction_noise: float = 0.01,
+        initial_rate_std: float = 1.0,
+        substeps: int = 1,
+    ) -> "Estimator":
+        """An extended Kalman filter on the manifold: an encoder on every S¹ link, a direction on every S² link."""
     def __reduce__(self) -> Tuple[Callable[..., "Model"], Tuple[str, Dict[str, float]]]: ...
+
+class Estimator:
+    """An extended Kalman filter on the manifold for a model's rig (see `Model.estimator`)."""
+
+    def update(self, measurement: ArrayLike, u: Optional[ArrayLike] = None) -> Tuple[FloatArray, FloatArray]:
+        """One sample: `u` the input applied since the previous sample; returns `(q, qdot)`."""
+    def filter(self, measurements: ArrayLike, inputs: ArrayLike) -> Dict[str, FloatArray]:
+        """A whole recording with a fresh filter: `q`, `qdot`, `std`, `nis`."""
+    def reset(self) -> None: ...
+    @property
+    def std(self) -> Optional[FloatArray]: ...
+    @property
+    def measured(self) -> int: ...
+
+def filtered_difference(angles: ArrayLike, rate: float, cutoff: float) -> FloatArray:
+    """The first-order filtered difference of each column of `angles`."""
 
 def _panic_for_test(message: str) -> None: ...

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod analysis;
+mod estimate;
 mod input;
 mod rows;
 mod simulate;
@@ -141,11 +142,7 @@ impl<V: Visitor> Visitor for WithParameters<'_, V> {
         mut model: M,
     ) -> V::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64>
-            + furuta::WithScalar<NQ, NU>
-            + Send
-            + Sync
-            + 'static,
+        M: furuta::Model<NQ, NU, Scalar = f64> + furuta::WithScalar<NQ, NU> + Send + Sync + 'static,
     {
         for (i, v) in self.values.iter().enumerate() {
             model.set_parameter(i, *v);
@@ -662,6 +659,44 @@ impl Model {
         })
     }
 
+    /// An extended Kalman filter on the manifold for this model's rig, sampled at `rate` Hz:
+    /// an encoder of `encoder_counts` counts on every S¹ link (angle noise Δ²/12, Δ = 2π/N), a
+    /// direction sensor of `direction_noise` rad on every S² link; process noise `q_noise`
+    /// (spectral density of the generalized-acceleration noise, rad²/s³; one value, or one per
+    /// link; default 1e-2); `initial_rate_std` (rad/s) the uncertainty of the starting rates
+    /// (zero); `substeps` Runge–Kutta steps per sample. Returns an `Estimator`:
+    /// `update(measurement, u) -> (q, qdot)` in a loop, `filter(measurements, inputs)` for a
+    /// recording.
+    #[pyo3(signature = (rate, encoder_counts, q_noise=None, direction_noise=0.01, initial_rate_std=1.0, substeps=1))]
+    fn estimator(
+        slf: &Bound<'_, Self>,
+        rate: f64,
+        encoder_counts: i64,
+        q_noise: Option<&Bound<'_, PyAny>>,
+        direction_noise: f64,
+        initial_rate_std: f64,
+        substeps: u32,
+    ) -> PyResult<estimate::Estimator> {
+        let counts = u32::try_from(encoder_counts).unwrap_or(0);
+        let mut config = furuta::estimate::LinkFilter::new(rate, counts);
+        if counts < 4 {
+            return Err(value_error(format!(
+                "encoder_counts = {encoder_counts}: an encoder needs at least 4 counts per revolution"
+            )));
+        }
+        if let Some(q) = q_noise {
+            let a = input::float_array(q, "q_noise")?;
+            config.q_noise = a
+                .as_slice()
+                .map_err(|e| value_error(e.to_string()))?
+                .to_vec();
+        }
+        config.direction_std = direction_noise;
+        config.initial_rate_std = initial_rate_std;
+        config.substeps = substeps;
+        estimate::Estimator::new(slf.clone().unbind(), slf.get(), config)
+    }
+
     fn __repr__(&self) -> String {
         let parts: Vec<String> = self
             .info
@@ -725,6 +760,8 @@ fn _furuta(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_class::<Model>()?;
     m.add_class::<analysis::Lqr>()?;
+    m.add_class::<estimate::Estimator>()?;
+    m.add_function(wrap_pyfunction!(estimate::filtered_difference, m)?)?;
     m.add("IntegrationError", m.py().get_type::<IntegrationError>())?;
     Ok(())
 }
