@@ -275,17 +275,6 @@ impl Instance {
     }
 }
 
-/// Text of a panic's payload.
-fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "a panic".to_string()
-    }
-}
-
 /// Runs `f` on the instance at `c`, for the FMI function `function`: `fmi2Error` for a pointer
 /// that is not a live instance (nothing to log to); an `Err` logged as the call's error; a panic
 /// caught, logged, and the instance marked [`Phase::Failed`].
@@ -310,7 +299,7 @@ pub fn call(
             instance.phase = Phase::Failed;
             instance.error(&format!(
                 "{function}: internal error ({}); the instance must be reset",
-                panic_text(panic.as_ref())
+                furuta::panic_message(panic.as_ref())
             ))
         }
     }

@@ -93,16 +93,7 @@ impl<'py> Args<'py> {
                 "dt = {dt} is not a positive finite step size"
             )));
         }
-        let span = match (steps, t_end) {
-            (Some(n), None) => Span::Steps(n),
-            (None, Some(t)) if t.is_finite() && t >= 0.0 => Span::Until(t),
-            (None, Some(t)) => {
-                return Err(value_error(format!(
-                    "t_end = {t} is not a finite, non-negative time"
-                )))
-            }
-            _ => return Err(value_error("give either steps or t_end (exactly one)")),
-        };
+        let span = span(steps, t_end)?;
         let Some(method) = Method::from_name(integrator) else {
             return Err(value_error(format!(
                 "unknown integrator '{integrator}'; the integrators are lgvi, rk4, dopri"
@@ -111,45 +102,14 @@ impl<'py> Args<'py> {
         if every == 0 {
             return Err(value_error("every must be at least 1"));
         }
-        let mut callable = None;
-        let control = match (u, controller) {
+        let (control, callable) = match (u, controller) {
             (Some(_), Some(_)) => {
                 return Err(value_error(
                     "give u (a constant input) or controller, not both",
                 ))
             }
-            (Some(u), None) => {
-                let u = vector(u, "u")?;
-                if u.len() != layout.nu {
-                    return Err(value_error(format!(
-                        "u has {} values, {} has {}",
-                        u.len(),
-                        layout.name,
-                        state::torques_phrase(layout.torques)
-                    )));
-                }
-                Control::Constant(u)
-            }
-            (None, None) => Control::Constant(vec![0.0; layout.nu]),
-            (None, Some(c)) => {
-                if let Ok(lqr) = c.cast::<Lqr>() {
-                    let spec = lqr.get().spec.clone();
-                    if spec.model != layout.name {
-                        return Err(value_error(format!(
-                            "the controller was designed for {}, not {}",
-                            spec.model, layout.name
-                        )));
-                    }
-                    Control::Lqr(spec)
-                } else if c.is_callable() {
-                    callable = Some(c.clone());
-                    Control::Python
-                } else {
-                    return Err(value_error(
-                        "controller must be an Lqr (Model.lqr()) or a callable f(t, q, qdot) -> u",
-                    ));
-                }
-            }
+            (Some(u), None) => (constant(model, vector(u, "u")?)?, None),
+            (None, c) => control(model, c)?,
         };
         Ok(Args {
             plan: Plan {
@@ -164,6 +124,60 @@ impl<'py> Args<'py> {
             },
             callable,
         })
+    }
+}
+
+/// `steps` or `t_end`, exactly one, checked.
+fn span(steps: Option<usize>, t_end: Option<f64>) -> PyResult<Span> {
+    match (steps, t_end) {
+        (Some(n), None) => Ok(Span::Steps(n)),
+        (None, Some(t)) if t.is_finite() && t >= 0.0 => Ok(Span::Until(t)),
+        (None, Some(t)) => Err(value_error(format!(
+            "t_end = {t} is not a finite, non-negative time"
+        ))),
+        _ => Err(value_error("give either steps or t_end (exactly one)")),
+    }
+}
+
+/// The constant input `u`, checked against the model's inputs.
+fn constant(model: &Model, u: Vec<f64>) -> PyResult<Control> {
+    let layout = model.layout();
+    if u.len() != layout.nu {
+        return Err(value_error(format!(
+            "u has {} values, {} has {}",
+            u.len(),
+            layout.name,
+            state::torques_phrase(layout.torques)
+        )));
+    }
+    Ok(Control::Constant(u))
+}
+
+/// The feedback of `controller`: none (zero input), an `Lqr` of this model (run natively) or a
+/// Python callable (returned too, for the run to call).
+fn control<'py>(
+    model: &Model,
+    controller: Option<&Bound<'py, PyAny>>,
+) -> PyResult<(Control, Option<Bound<'py, PyAny>>)> {
+    let layout = model.layout();
+    let Some(c) = controller else {
+        return Ok((Control::Constant(vec![0.0; layout.nu]), None));
+    };
+    if let Ok(lqr) = c.cast::<Lqr>() {
+        let spec = lqr.get().spec.clone();
+        if spec.model != layout.name {
+            return Err(value_error(format!(
+                "the controller was designed for {}, not {}",
+                spec.model, layout.name
+            )));
+        }
+        Ok((Control::Lqr(spec), None))
+    } else if c.is_callable() {
+        Ok((Control::Python, Some(c.clone())))
+    } else {
+        Err(value_error(
+            "controller must be an Lqr (Model.lqr()) or a callable f(t, q, qdot) -> u",
+        ))
     }
 }
 
@@ -200,6 +214,59 @@ struct Samples {
     seen: usize,
 }
 
+impl Samples {
+    /// Records the state `s` at `t`, of energy `e`.
+    fn push<const NQ: usize>(&mut self, t: f64, s: &State<NQ>, e: f64) {
+        self.t.push(t);
+        self.q.extend_from_slice(s.q().as_slice());
+        self.qd.extend_from_slice(s.qd().as_slice());
+        self.energy.push(e);
+    }
+}
+
+/// The feedback law that calls the Python controller `f(t, q, qdot) -> u` of the model `name`
+/// (with inputs `torques`). Its first error is kept in `err` and every later call returns NaN,
+/// which stops the integrator; the caller raises the kept error.
+fn python_law<'a, 'py, const NQ: usize, const NU: usize>(
+    py: Python<'py>,
+    f: &'a Bound<'py, PyAny>,
+    err: &'a RefCell<Option<PyErr>>,
+    name: &'a str,
+    torques: &'a [&'a str],
+) -> impl Fn(f64, &SVector<f64, NQ>, &SVector<f64, NQ>) -> SVector<f64, NU> + 'a
+where
+    'py: 'a,
+{
+    move |t, q, qd| {
+        let nan = SVector::<f64, NU>::from_element(f64::NAN);
+        if err.borrow().is_some() {
+            return nan;
+        }
+        let call = || -> PyResult<SVector<f64, NU>> {
+            let qa = PyArray1::from_slice(py, q.as_slice());
+            let qda = PyArray1::from_slice(py, qd.as_slice());
+            let out = f.call1((t, qa, qda))?;
+            let a = float_array(&out, "the controller's u")?;
+            let v = a.as_slice().map_err(|e| value_error(e.to_string()))?;
+            if v.len() != NU {
+                return Err(value_error(format!(
+                    "the controller returned {} values at t = {t}, {name} has {}",
+                    v.len(),
+                    state::torques_phrase(torques)
+                )));
+            }
+            Ok(SVector::from_column_slice(v))
+        };
+        match call() {
+            Ok(u) => u,
+            Err(e) => {
+                *err.borrow_mut() = Some(e);
+                nan
+            }
+        }
+    }
+}
+
 /// What a run returns to Python, before conversion.
 pub struct Outcome {
     samples: Samples,
@@ -232,10 +299,7 @@ impl Visitor for Sim<'_, '_> {
         let every = args.every;
         let mut observe = |t: f64, s: &State<NQ>| {
             if samples.seen.is_multiple_of(every) {
-                samples.t.push(t);
-                samples.q.extend_from_slice(s.q().as_slice());
-                samples.qd.extend_from_slice(s.qd().as_slice());
-                samples.energy.push(model.energy(s.q(), s.qd()));
+                samples.push(t, s, model.energy(s.q(), s.qd()));
             }
             samples.seen += 1;
         };
@@ -254,48 +318,15 @@ impl Visitor for Sim<'_, '_> {
                 let (py, f) = self
                     .python
                     .ok_or("a Python controller needs the interpreter")?;
-                let err = self.python_error;
-                let law =
-                    |t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>| -> SVector<f64, NU> {
-                        let nan = SVector::<f64, NU>::from_element(f64::NAN);
-                        if err.borrow().is_some() {
-                            return nan;
-                        }
-                        let call = || -> PyResult<SVector<f64, NU>> {
-                            let qa = PyArray1::from_slice(py, q.as_slice());
-                            let qda = PyArray1::from_slice(py, qd.as_slice());
-                            let out = f.call1((t, qa, qda))?;
-                            let a = float_array(&out, "the controller's u")?;
-                            let v = a.as_slice().map_err(|e| value_error(e.to_string()))?;
-                            if v.len() != NU {
-                                return Err(value_error(format!(
-                                    "the controller returned {} values at t = {t}, {name} has {}",
-                                    v.len(),
-                                    state::torques_phrase(M::TORQUES)
-                                )));
-                            }
-                            Ok(SVector::from_column_slice(v))
-                        };
-                        match call() {
-                            Ok(u) => u,
-                            Err(e) => {
-                                *err.borrow_mut() = Some(e);
-                                nan
-                            }
-                        }
-                    };
+                let law = python_law::<NQ, NU>(py, f, self.python_error, name, M::TORQUES);
                 (integrate(args, &model, &s0, law, &mut observe), None)
             }
         };
         let result = match run {
             Ok(run) => {
                 if samples.t.last() != Some(&run.t) {
-                    samples.t.push(run.t);
-                    samples.q.extend_from_slice(run.state.q().as_slice());
-                    samples.qd.extend_from_slice(run.state.qd().as_slice());
-                    samples
-                        .energy
-                        .push(model.energy(run.state.q(), run.state.qd()));
+                    let e = model.energy(run.state.q(), run.state.qd());
+                    samples.push(run.t, &run.state, e);
                 }
                 Ok(run.diagnostics)
             }

@@ -3,7 +3,7 @@
 use nalgebra::{ComplexField, SMatrix, SVector};
 
 use super::predict::{rk4_step, Directions};
-use super::sensor::{AtEstimate, LinkSlot};
+use super::sensor::{AtEstimate, Linearized, LinkSlot};
 use super::{EstimateError, Sensors};
 use crate::model::{Manifold, Model};
 use crate::state::{check_layout_of, check_parameters, project_measured, tangent_frame, State};
@@ -320,6 +320,13 @@ where
     /// Rows past a direction sensor's dimension are zero.
     #[must_use]
     pub fn innovation(&self, y: &SVector<f64, NY>) -> (SVector<f64, NY>, SMatrix<f64, NY, NX>) {
+        let (lin, _) = self.linearized(y);
+        (lin.residual, lin.h)
+    }
+
+    /// The measurement models linearized at the current estimate (residual, `H` and the noise
+    /// variances `R` of the measurement `y`) and the tangent frame they are taken in.
+    fn linearized(&self, y: &SVector<f64, NY>) -> (Linearized<NX, NY>, SMatrix<f64, NQ, NX>) {
         let slots = &self.slots[..self.links];
         let t = frame_at(slots, &self.q);
         let gamma = gamma_at(slots, &self.q, &self.qd, &t);
@@ -331,8 +338,7 @@ where
             slots,
             dim: self.dim,
         };
-        let lin = self.sensors.linearize(&at, y);
-        (lin.residual, lin.h)
+        (self.sensors.linearize(&at, y), t)
     }
 
     /// Corrects the estimate with the measurement `y` (the sensors' components stacked in
@@ -349,18 +355,7 @@ where
                 index,
             });
         }
-        let slots = &self.slots[..self.links];
-        let t = frame_at(slots, &self.q);
-        let gamma = gamma_at(slots, &self.q, &self.qd, &t);
-        let at = AtEstimate {
-            q: &self.q,
-            qd: &self.qd,
-            t: &t,
-            gamma: &gamma,
-            slots,
-            dim: self.dim,
-        };
-        let lin = self.sensors.linearize(&at, y);
+        let (lin, t) = self.linearized(y);
         let hp = lin.h * self.p;
         let s = hp * lin.h.transpose() + SMatrix::<f64, NY, NY>::from_diagonal(&lin.r);
         let chol = s.cholesky().ok_or(EstimateError::Diverged)?;

@@ -14,8 +14,9 @@ use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::Model;
 
-use super::flags::{numbers, Params, ParamsArg};
+use super::flags::{Params, ParamsArg};
 use super::state;
+use super::values::{csv_lines, numbers};
 use super::{unknown_model, Failure};
 
 /// Frames a page holds at most; longer runs are thinned evenly (the last frame always kept).
@@ -157,14 +158,8 @@ where
     M: Model<NQ, NU, Scalar = f64>,
 {
     let bad = |msg: String| Failure::Usage(format!("{csv}: {msg}"));
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines
-        .next()
+    let (header, lines) = csv_lines(text)
         .ok_or_else(|| bad("empty; expected the CSV of 'furuta simulate'".into()))?;
-    let header: Vec<&str> = header.split(',').map(str::trim).collect();
     let column = |name: &str| header.iter().position(|h| *h == name);
     let links = state::links(M::MANIFOLDS);
     let names = |prefix: &str| -> Vec<String> {
@@ -280,8 +275,6 @@ fn write_gif<M, const NQ: usize, const NU: usize>(
 where
     M: Model<NQ, NU, Scalar = f64>,
 {
-    use plotters::prelude::*;
-
     let fail = |e: String| Failure::Failed(format!("writing {}: {e}", out.display()));
     let points: Vec<Vec<[f64; 3]>> = frames
         .iter()
@@ -299,14 +292,51 @@ where
         .flatten()
         .flat_map(|p| p.iter().map(|x| x.abs()))
         .fold(0.0, f64::max);
-    let r = if r > 0.0 && r.is_finite() { r } else { 1.0 };
+    let camera = Camera {
+        r: if r > 0.0 && r.is_finite() { r } else { 1.0 },
+        size: GIF_SIZE,
+    };
+    let (picked, delay_ms) = gif_schedule(frames);
+    let labels = super::plot::register_font().is_some();
+    let palette = gif_palette();
+    let (w, h) = GIF_SIZE;
+    let flat: Vec<u8> = palette.iter().flatten().copied().collect();
+    let file = fs::File::create(out).map_err(|e| fail(e.to_string()))?;
+    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &flat)
+        .map_err(|e| fail(e.to_string()))?;
+    encoder
+        .set_repeat(gif::Repeat::Infinite)
+        .map_err(|e| fail(e.to_string()))?;
+    let mut rgb = vec![0u8; (w * h * 3) as usize];
+    for (j, &k) in picked.iter().enumerate() {
+        let trail = &picked[j.saturating_sub(60)..=j];
+        let label = labels.then(|| format!("t = {:.2} s", frames[k].t));
+        draw_gif_frame(&mut rgb, &camera, &points, trail, label)
+            .map_err(|e| fail(e.to_string()))?;
+        let frame = gif::Frame {
+            width: w as u16,
+            height: h as u16,
+            buffer: std::borrow::Cow::Owned(rgb.chunks(3).map(|p| nearest(&palette, p)).collect()),
+            delay: (delay_ms / 10) as u16,
+            ..gif::Frame::default()
+        };
+        encoder
+            .write_frame(&frame)
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// The frames a GIF shows, evenly spread over the run (one per 40 ms at most, at most
+/// [`GIF_FRAMES`]), and the delay between them in ms.
+fn gif_schedule(frames: &[Frame]) -> (Vec<usize>, u32) {
     let (t0, t1) = (frames[0].t, frames[frames.len() - 1].t);
     let n = frames.len();
     let wanted = (((t1 - t0) / 0.04).ceil() as usize)
         .clamp(1, GIF_FRAMES)
         .min(n);
     let delay_ms = (((t1 - t0) / wanted as f64) * 1000.0).round().max(40.0) as u32;
-    let picked: Vec<usize> = (0..wanted)
+    let picked = (0..wanted)
         .map(|j| {
             if wanted == 1 {
                 n - 1
@@ -315,25 +345,38 @@ where
             }
         })
         .collect();
-    let labels = super::plot::register_font().is_some();
-    let (w, h) = GIF_SIZE;
-    let project = |p: [f64; 3]| -> (i32, i32) {
+    (picked, delay_ms)
+}
+
+/// The page's default camera for a GIF of `size` pixels: a perspective view from azimuth −0.7
+/// and elevation 0.35 rad, framing a ball of radius `r` around the base.
+struct Camera {
+    r: f64,
+    size: (u32, u32),
+}
+
+impl Camera {
+    /// The pixel of the point `p`.
+    fn project(&self, p: [f64; 3]) -> (i32, i32) {
+        let (w, h) = (f64::from(self.size.0), f64::from(self.size.1));
         let (az, el) = (-0.7f64, 0.35f64);
         let (ca, sa, ce, se) = (az.cos(), az.sin(), el.cos(), el.sin());
         let x1 = ca * p[0] + sa * p[1];
         let y1 = -sa * p[0] + ca * p[1];
         let up = p[2] * ce + y1 * se;
         let depth = y1 * ce - p[2] * se;
-        let dist = 4.0 * r;
-        let s = dist / (dist + depth) * f64::from(w.min(h)) / (2.6 * r);
+        let dist = 4.0 * self.r;
+        let s = dist / (dist + depth) * w.min(h) / (2.6 * self.r);
         (
-            (f64::from(w) / 2.0 + s * x1).round() as i32,
-            (0.45 * f64::from(h) - s * up).round() as i32,
+            (w / 2.0 + s * x1).round() as i32,
+            (0.45 * h - s * up).round() as i32,
         )
-    };
-    let tip_color = RGBColor(214, 39, 40);
-    // One global palette: the colours drawn and the greys of anti-aliased edges. Frames are
-    // mapped to it exactly (nearest colour), so the tip keeps its colour in every frame.
+    }
+}
+
+/// One global palette: the colours drawn and the greys of anti-aliased edges. Frames are mapped
+/// to it exactly (nearest colour), so the tip keeps its colour in every frame.
+fn gif_palette() -> Vec<[u8; 3]> {
     let mut palette: Vec<[u8; 3]> = vec![
         [255, 255, 255],
         [187, 187, 187],
@@ -347,87 +390,79 @@ where
         [0, 0, 0],
     ];
     palette.extend((1..16).map(|k| [(k * 16) as u8; 3]));
-    let nearest = |p: &[u8]| -> u8 {
-        let d = |c: &[u8; 3]| -> i32 {
-            (0..3)
-                .map(|i| (i32::from(p[i]) - i32::from(c[i])).pow(2))
-                .sum()
-        };
-        (0..palette.len())
-            .min_by_key(|&i| d(&palette[i]))
-            .unwrap_or(0) as u8
+    palette
+}
+
+/// The index of the palette colour nearest to the pixel `p` (RGB).
+fn nearest(palette: &[[u8; 3]], p: &[u8]) -> u8 {
+    let d = |c: &[u8; 3]| -> i32 {
+        (0..3)
+            .map(|i| (i32::from(p[i]) - i32::from(c[i])).pow(2))
+            .sum()
     };
-    let flat: Vec<u8> = palette.iter().flatten().copied().collect();
-    let file = fs::File::create(out).map_err(|e| fail(e.to_string()))?;
-    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &flat)
-        .map_err(|e| fail(e.to_string()))?;
-    encoder
-        .set_repeat(gif::Repeat::Infinite)
-        .map_err(|e| fail(e.to_string()))?;
-    let m = points[0].len();
-    let mut rgb = vec![0u8; (w * h * 3) as usize];
-    for (j, &k) in picked.iter().enumerate() {
-        let draw = |rgb: &mut [u8]| -> Result<(), Box<dyn std::error::Error + '_>> {
-            let root = BitMapBackend::with_buffer(rgb, GIF_SIZE).into_drawing_area();
-            root.fill(&WHITE)?;
-            let o = project([0.0, 0.0, 0.0]);
-            let seg = |a: (i32, i32), b: (i32, i32), c: RGBColor, width: u32| {
-                PathElement::new(vec![a, b], c.stroke_width(width))
-            };
-            root.draw(&seg(
-                project([0.0, 0.0, -0.9 * r]),
-                o,
-                RGBColor(187, 187, 187),
-                6,
-            ))?;
-            let a = 0.35 * r;
-            root.draw(&seg(o, project([a, 0.0, 0.0]), RGBColor(224, 128, 128), 2))?;
-            root.draw(&seg(o, project([0.0, a, 0.0]), RGBColor(112, 176, 112), 2))?;
-            root.draw(&seg(o, project([0.0, 0.0, a]), RGBColor(112, 144, 224), 2))?;
-            let first = picked[j.saturating_sub(60)];
-            let trail: Vec<(i32, i32)> = (first..=k).map(|i| project(points[i][m - 1])).collect();
-            root.draw(&PathElement::new(
-                trail,
-                RGBColor(240, 177, 177).stroke_width(2),
-            ))?;
-            let mut prev = o;
-            for p in &points[k] {
-                let s = project(*p);
-                root.draw(&seg(prev, s, RGBColor(51, 51, 51), 4))?;
-                prev = s;
-            }
-            root.draw(&Circle::new(o, 5, RGBColor(51, 51, 51).filled()))?;
-            for p in &points[k][..m - 1] {
-                root.draw(&Circle::new(
-                    project(*p),
-                    7,
-                    RGBColor(31, 119, 180).filled(),
-                ))?;
-            }
-            root.draw(&Circle::new(
-                project(points[k][m - 1]),
-                8,
-                tip_color.filled(),
-            ))?;
-            if labels {
-                let text = format!("t = {:.2} s", frames[k].t);
-                root.draw(&Text::new(text, (10, 10), ("sans-serif", 18)))?;
-            }
-            root.present()?;
-            Ok(())
-        };
-        draw(&mut rgb).map_err(|e| fail(e.to_string()))?;
-        let frame = gif::Frame {
-            width: w as u16,
-            height: h as u16,
-            buffer: std::borrow::Cow::Owned(rgb.chunks(3).map(nearest).collect()),
-            delay: (delay_ms / 10) as u16,
-            ..gif::Frame::default()
-        };
-        encoder
-            .write_frame(&frame)
-            .map_err(|e| fail(e.to_string()))?;
+    (0..palette.len())
+        .min_by_key(|&i| d(&palette[i]))
+        .unwrap_or(0) as u8
+}
+
+/// Draws one GIF frame into `rgb`: the post, the axes, the chain at the last frame of `trail`
+/// with the tip's recent path (`trail`, indices into `points`), and the `label`.
+fn draw_gif_frame(
+    rgb: &mut [u8],
+    camera: &Camera,
+    points: &[Vec<[f64; 3]>],
+    trail: &[usize],
+    label: Option<String>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+
+    let (r, k) = (camera.r, trail[trail.len() - 1]);
+    let project = |p| camera.project(p);
+    let m = points[k].len();
+    let root = BitMapBackend::with_buffer(rgb, camera.size).into_drawing_area();
+    root.fill(&WHITE)?;
+    let o = project([0.0, 0.0, 0.0]);
+    let seg = |a: (i32, i32), b: (i32, i32), c: RGBColor, width: u32| {
+        PathElement::new(vec![a, b], c.stroke_width(width))
+    };
+    root.draw(&seg(
+        project([0.0, 0.0, -0.9 * r]),
+        o,
+        RGBColor(187, 187, 187),
+        6,
+    ))?;
+    let a = 0.35 * r;
+    root.draw(&seg(o, project([a, 0.0, 0.0]), RGBColor(224, 128, 128), 2))?;
+    root.draw(&seg(o, project([0.0, a, 0.0]), RGBColor(112, 176, 112), 2))?;
+    root.draw(&seg(o, project([0.0, 0.0, a]), RGBColor(112, 144, 224), 2))?;
+    let path: Vec<(i32, i32)> = (trail[0]..=k).map(|i| project(points[i][m - 1])).collect();
+    root.draw(&PathElement::new(
+        path,
+        RGBColor(240, 177, 177).stroke_width(2),
+    ))?;
+    let mut prev = o;
+    for p in &points[k] {
+        let s = project(*p);
+        root.draw(&seg(prev, s, RGBColor(51, 51, 51), 4))?;
+        prev = s;
     }
+    root.draw(&Circle::new(o, 5, RGBColor(51, 51, 51).filled()))?;
+    for p in &points[k][..m - 1] {
+        root.draw(&Circle::new(
+            project(*p),
+            7,
+            RGBColor(31, 119, 180).filled(),
+        ))?;
+    }
+    root.draw(&Circle::new(
+        project(points[k][m - 1]),
+        8,
+        RGBColor(214, 39, 40).filled(),
+    ))?;
+    if let Some(text) = label {
+        root.draw(&Text::new(text, (10, 10), ("sans-serif", 18)))?;
+    }
+    root.present()?;
     Ok(())
 }
 

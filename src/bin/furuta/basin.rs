@@ -19,8 +19,9 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use super::control::{self, At, Weights};
-use super::flags::{create, numbers, AtArg, LimitArg, Params, ParamsArg, WeightArgs};
+use super::flags::{AtArg, LimitArg, Params, ParamsArg, WeightArgs};
 use super::plot::{self, DrawResult, Figure, ImageFormat};
+use super::values::{create, numbers};
 use super::{unknown_model, Failure};
 
 /// A state is settled when every entry of its local state `x = (ξ, ξ̇)` is within this.
@@ -319,24 +320,17 @@ fn stop_level<const NQ: usize, const NU: usize>(
     level
 }
 
-impl Visitor for Job {
-    type Output = Result<(), Failure>;
+/// The plane a basin is drawn over: the two varied entries of `x(0)` (indices into the state
+/// names) and their ranges.
+struct Plane {
+    axes: (usize, usize),
+    ranges: ((f64, f64), (f64, f64)),
+}
 
-    fn visit<M, const NQ: usize, const NU: usize>(
-        mut self,
-        name: &'static str,
-        base: M,
-    ) -> Result<(), Failure>
-    where
-        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
-    {
-        let mut model = base;
-        self.params.apply(&mut model, name)?;
-        let (u_max, default_limit) = control::torque_limit(&model, name, self.u_max.as_deref())?;
-        let (_, lqr) = control::design(&model, name, &self.at, &self.weights)?;
-        let coords = lqr.coords();
-        let dim = coords.len();
-        let names = control::state_names(&coords);
+impl Job {
+    /// The plane of `--over` and `--range` (defaults: the last angle and its rate), checked
+    /// against the state names of the controller.
+    fn plane(&self, name: &str, names: &[String], dim: usize) -> Result<Plane, Failure> {
         let pick = |n: &str| {
             names.iter().position(|x| x == n).ok_or_else(|| {
                 Failure::Usage(format!(
@@ -363,11 +357,28 @@ impl Visitor for Job {
                 )));
             }
         }
-        let n = self.grid;
-        let value = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / (n - 1) as f64;
-        let stop = stop_level(&lqr, &u_max);
-        let law = Saturated::new(lqr, u_max);
+        Ok(Plane {
+            axes: (i, j),
+            ranges: (r1, r2),
+        })
+    }
 
+    /// Runs every initial condition of the grid over `plane` on `self.threads` threads, with a
+    /// progress bar; the cells in row-major order and the seconds taken.
+    fn sweep<M, const NQ: usize, const NU: usize>(
+        &self,
+        model: &M,
+        law: &Saturated<LocalLqr<NQ, NU>, NU>,
+        dim: usize,
+        plane: &Plane,
+        stop: f64,
+    ) -> Result<(Vec<Cell>, f64), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+    {
+        let n = self.grid;
+        let (r1, r2) = plane.ranges;
+        let value = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / (n - 1) as f64;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads)
             .build()
@@ -379,6 +390,8 @@ impl Visitor for Job {
             bar.set_style(style);
         }
         let template = Mutex::new(law.clone());
+        // The run settings by value: the job holds the CSV writer, which threads cannot share.
+        let run = (self.t_end, self.dt, self.method);
         let start = Instant::now();
         let cells: Vec<Cell> = pool.install(|| {
             (0..n * n)
@@ -393,12 +406,12 @@ impl Visitor for Job {
                     |law, k| {
                         let (row, col) = (k / n, k % n);
                         let cell = run_cell(
-                            &model,
+                            model,
                             law,
                             dim,
-                            (i, j),
+                            plane.axes,
                             (value(r1, col), value(r2, row)),
-                            (self.t_end, self.dt, self.method),
+                            run,
                             stop,
                         );
                         bar.inc(1);
@@ -409,7 +422,11 @@ impl Visitor for Job {
         });
         let elapsed = start.elapsed().as_secs_f64();
         bar.finish_and_clear();
+        Ok((cells, elapsed))
+    }
 
+    /// Writes the cells as CSV (`x name, y name, caught, t_settle`).
+    fn write_csv(&mut self, names: (&str, &str), cells: &[Cell]) -> Result<(), Failure> {
         let to_stdout = self.csv_to_stdout;
         let csv_failure = move |e: io::Error| {
             if to_stdout {
@@ -419,8 +436,8 @@ impl Visitor for Job {
             }
         };
         let mut write = || -> io::Result<()> {
-            writeln!(self.csv, "{},{},caught,t_settle", names[i], names[j])?;
-            for c in &cells {
+            writeln!(self.csv, "{},{},caught,t_settle", names.0, names.1)?;
+            for c in cells {
                 let settle = c.settle.map(|t| format!("{t:?}")).unwrap_or_default();
                 writeln!(
                     self.csv,
@@ -432,7 +449,35 @@ impl Visitor for Job {
             }
             self.csv.flush()
         };
-        write().map_err(csv_failure)?;
+        write().map_err(csv_failure)
+    }
+}
+
+impl Visitor for Job {
+    type Output = Result<(), Failure>;
+
+    fn visit<M, const NQ: usize, const NU: usize>(
+        mut self,
+        name: &'static str,
+        base: M,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+    {
+        let mut model = base;
+        self.params.apply(&mut model, name)?;
+        let (u_max, default_limit) = control::torque_limit(&model, name, self.u_max.as_deref())?;
+        let (_, lqr) = control::design(&model, name, &self.at, &self.weights)?;
+        let coords = lqr.coords();
+        let dim = coords.len();
+        let names = control::state_names(&coords);
+        let plane = self.plane(name, &names, dim)?;
+        let (i, j) = plane.axes;
+        let n = self.grid;
+        let stop = stop_level(&lqr, &u_max);
+        let law = Saturated::new(lqr, u_max);
+        let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+        self.write_csv((&names[i], &names[j]), &cells)?;
 
         if let Some((path, format)) = &self.plot {
             let data = HeatMap {
@@ -447,8 +492,8 @@ impl Visitor for Job {
                 ),
                 x_name: names[i].clone(),
                 y_name: names[j].clone(),
-                x_range: r1,
-                y_range: r2,
+                x_range: plane.ranges.0,
+                y_range: plane.ranges.1,
                 n,
                 cells: &cells,
                 t_end: self.t_end,

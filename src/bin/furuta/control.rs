@@ -6,8 +6,8 @@ use furuta::control::{default_input_limit, ControlError, EnergySwingUp, LocalLqr
 use furuta::nalgebra::{DMatrix, SVector};
 use furuta::Model;
 
-use super::flags::numbers;
 use super::state;
+use super::values::numbers;
 use super::Failure;
 
 /// Sample period of the swing-up supervisor (a 1 kHz digital controller).

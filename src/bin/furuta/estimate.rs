@@ -19,8 +19,9 @@ use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use furuta::{Manifold, Model};
 
-use super::flags::{create, numbers, Params, ParamsArg};
+use super::flags::{Params, ParamsArg};
 use super::state::{self, Link};
+use super::values::{create, csv_lines, numbers};
 use super::{unknown_model, Failure};
 
 /// Arguments of `estimate`.
@@ -192,14 +193,8 @@ fn read(
     rate: f64,
 ) -> Result<Recording, Failure> {
     let bad = |msg: String| Failure::Usage(format!("--data {name}: {msg}"));
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| bad("empty; expected a header line".into()))?;
-    let header: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (header, lines) =
+        csv_lines(text).ok_or_else(|| bad("empty; expected a header line".into()))?;
     let wanted = measurement_header(links, torques);
     let mut cols = Vec::with_capacity(wanted.len());
     for w in &wanted {

@@ -20,8 +20,8 @@ use furuta::integrate::Method;
 use furuta::{Model, ParameterInfo};
 use zip::write::SimpleFileOptions;
 
-use super::flags::{create, numbers};
 use super::state;
+use super::values::{create, numbers};
 use super::{unknown_model, Failure};
 
 /// The environment variable that names the shared library, overriding the one beside the

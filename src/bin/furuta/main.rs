@@ -29,6 +29,7 @@ mod show;
 pub(crate) mod simulate;
 /// The library's checks of values given as text, and the metadata of the model a command runs.
 pub(crate) mod state;
+pub(crate) mod values;
 
 use std::io::{self, Write};
 use std::process::ExitCode;

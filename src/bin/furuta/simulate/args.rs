@@ -9,8 +9,9 @@ pub use furuta::integrate::Span;
 
 use super::super::animate;
 use super::super::control::Weights;
-use super::super::flags::{create, numbers, LimitArg, Params, ParamsArg, WeightArgs};
+use super::super::flags::{LimitArg, Params, ParamsArg, WeightArgs};
 use super::super::plot::{ImageFormat, PlotKind};
+use super::super::values::{create, numbers};
 use super::super::{unknown_model, Failure};
 use super::sampling::MeasurementsArg;
 
@@ -305,7 +306,8 @@ impl Sim {
             args.measurements.as_ref(),
             args.rate,
             args.encoder_counts,
-            &schedule,
+            schedule.dt,
+            schedule.method != Method::Dopri,
         )?;
         if let Some(path) = &args.animate {
             animate::check_out(path)?;

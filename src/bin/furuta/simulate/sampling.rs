@@ -9,10 +9,9 @@ use furuta::estimate::{link_angle, Encoder, Unwrap};
 use furuta::Manifold;
 
 use super::super::estimate::measurement_header;
-use super::super::flags::create;
 use super::super::state::Link;
+use super::super::values::create;
 use super::super::Failure;
-use super::args::{Method, Schedule};
 
 /// The sample instants of a run: every `steps_per_sample` integrator steps of `dt`, that is at
 /// `t0 + k / rate`.
@@ -25,26 +24,26 @@ pub struct Sampling {
 }
 
 impl Sampling {
-    /// Checks `--rate` against the schedule: a positive finite rate, a fixed-step integrator,
-    /// and a time step that divides the period.
-    pub fn parse(rate: f64, schedule: &Schedule) -> Result<Sampling, Failure> {
+    /// Checks `--rate` against the integration: a positive finite rate, a fixed-step integrator
+    /// (`fixed_step`), and a time step `dt` that divides the period.
+    pub fn parse(rate: f64, dt: f64, fixed_step: bool) -> Result<Sampling, Failure> {
         if !(rate.is_finite() && rate > 0.0) {
             return Err(Failure::Usage(format!(
                 "--rate {rate}: the sample rate must be positive and finite"
             )));
         }
-        if schedule.method == Method::Dopri {
+        if !fixed_step {
             return Err(Failure::Usage(
                 "--rate samples at fixed instants; use a fixed-step integrator (--integrator rk4 or lgvi)".into(),
             ));
         }
-        let ratio = 1.0 / (rate * schedule.dt);
+        let ratio = 1.0 / (rate * dt);
         let n = ratio.round();
         if n < 1.0 || (ratio - n).abs() > 1e-9 * ratio {
             return Err(Failure::Usage(format!(
                 "--rate {rate}: the sample period {} s must be a whole number of steps of --dt {}",
                 1.0 / rate,
-                schedule.dt
+                dt
             )));
         }
         Ok(Sampling {
@@ -74,12 +73,14 @@ pub struct MeasurementsArg {
 }
 
 impl MeasurementsArg {
-    /// Checks `--measurements`, `--rate` and `--encoder-counts` together.
+    /// Checks `--measurements`, `--rate` and `--encoder-counts` together, against the
+    /// integrator's step `dt` and whether it is a fixed-step one.
     pub fn parse(
         path: Option<&PathBuf>,
         rate: Option<f64>,
         counts: Option<i64>,
-        schedule: &Schedule,
+        dt: f64,
+        fixed_step: bool,
     ) -> Result<Option<MeasurementsArg>, Failure> {
         let Some(path) = path else {
             if let Some(flag) = [
@@ -100,7 +101,7 @@ impl MeasurementsArg {
                 "--measurements needs --rate HZ and --encoder-counts N".into(),
             ));
         };
-        let sampling = Sampling::parse(rate, schedule)?;
+        let sampling = Sampling::parse(rate, dt, fixed_step)?;
         let encoder = u32::try_from(counts)
             .ok()
             .and_then(|n| Encoder::new(n).ok())
