@@ -3,12 +3,13 @@
 //! models at 500 Hz with 2048-count encoders; the NEES over 50 Monte Carlo runs against the 95 %
 //! χ² band; and the plot of true, estimated and filtered-difference velocity (docs/estimation.md).
 //!
-//! `cargo run --release --example estimation -- docs/estimation.png`
+//! `cargo run --release --example estimation -- docs/estimation.png` (`NEES_ONLY=1` runs the
+//! consistency part alone).
 //!
 //! The runs: the supervisor of `furuta::control` (energy swing-up, then the LQR) sampled at the
 //! rig's rate with a zero-order hold, the truth integrated by RK4 at a tenth of the period, the
 //! encoders reading `⌊θ/Δ⌋ Δ` of the unwrapped link angles. The lab model's swing-up needs more
-//! voltage than its default limit (see the docs), so its run uses three times the default.
+//! voltage than its default limit (see the docs), so its run uses four times the default.
 
 use furuta::analysis::Equilibrium;
 use furuta::control::{default_input_limit, Controller, EnergySwingUp, LocalLqr, Supervisor};
@@ -24,6 +25,12 @@ use rand::{RngExt, SeedableRng};
 
 const RATE: f64 = 500.0;
 const COUNTS: u32 = 2048;
+/// The lab run's length and its voltage limit as a multiple of the default: the supervisor of
+/// `furuta::control` does not catch the lab pendulum at three times the default limit within
+/// 25 s (the lab swing-up is the subject of its own issue); at four times it balances within
+/// 10 s.
+const LAB_SECONDS: f64 = 10.0;
+const LAB_LIMIT: f64 = 4.0;
 
 /// A sampled run: true states at the sample instants, encoder readings, applied inputs.
 struct Recording {
@@ -247,6 +254,13 @@ fn consistency() {
         chi2_quantile(k, -1.959964) / runs as f64,
         chi2_quantile(k, 1.959964) / runs as f64,
     );
+    for (w, chunk) in avg.chunks(RATE as usize).enumerate() {
+        println!(
+            "  t in [{w}, {}) s: NEES {:.3}",
+            w + 1,
+            chunk.iter().sum::<f64>() / chunk.len() as f64
+        );
+    }
     let inside = avg.iter().filter(|a| **a >= lo && **a <= hi).count();
     let mean = avg.iter().sum::<f64>() / avg.len() as f64;
     println!(
@@ -340,6 +354,10 @@ fn plot(
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    if std::env::var_os("NEES_ONLY").is_some() {
+        consistency();
+        return Ok(());
+    }
     let path = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "estimation.png".into());
@@ -353,9 +371,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let (_, fc) = accuracy("conventional", &conv, &rec);
     let lab = Lab::new();
-    let v_max = 3.0 * default_input_limit(&lab)?[0];
-    println!("lab: swing-up limited to {v_max:.3} V (three times the default)");
-    let lab_rec = swing_up(&lab, v_max, 0.05, 8.0, None);
+    let v_max = LAB_LIMIT * default_input_limit(&lab)?[0];
+    println!("lab: swing-up limited to {v_max:.3} V ({LAB_LIMIT} times the default)");
+    let lab_rec = swing_up(&lab, v_max, 0.05, LAB_SECONDS, None);
     accuracy("lab", &lab, &lab_rec);
     consistency();
     let (ekf, _) = run_filter(&conv, &rec, furuta::estimate::DEFAULT_Q_NOISE);

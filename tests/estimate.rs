@@ -1,7 +1,7 @@
 //! The estimator against independent references: its prediction against `integrate::Rk4`, its
 //! transition matrix and measurement Jacobians against central differences through
-//! `analysis::Chart`, its accuracy against the filtered difference on a swing-up, its bad
-//! inputs.
+//! `analysis::Chart`, its accuracy against the filtered difference on a swing-up, its
+//! consistency (NEES against the χ² band) on noisy swing-ups, its bad inputs.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -16,6 +16,8 @@ use furuta::models::{Conventional, Lab, Modified3Dof};
 use furuta::nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector4};
 use furuta::state::State;
 use furuta::Model;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 
 /// One step of `integrate::Rk4` with the input held.
 fn rk4_step<M: Model<NQ, NU, Scalar = f64>, const NQ: usize, const NU: usize>(
@@ -222,6 +224,17 @@ fn measurement_jacobians_match_the_chart() {
 fn conventional_swing_up(
     seconds: f64,
 ) -> (Vec<State<4>>, Vec<SVector<f64, 2>>, Vec<SVector<f64, 1>>) {
+    noisy_swing_up(seconds, 0.05, None)
+}
+
+/// The swing-up from `tilt` rad; with `noise = (q, rng)`, white generalized-acceleration noise
+/// of density `q` rad²/s³ kicks both links' rates at every integrator step, and the encoders'
+/// zeros are random within a cell.
+fn noisy_swing_up(
+    seconds: f64,
+    tilt: f64,
+    mut noise: Option<(f64, &mut ChaCha8Rng)>,
+) -> (Vec<State<4>>, Vec<SVector<f64, 2>>, Vec<SVector<f64, 1>>) {
     let m = Conventional::new();
     let rate = 500.0;
     let u_max = SVector::<f64, 1>::new(default_torque_limit(&m).unwrap());
@@ -236,14 +249,20 @@ fn conventional_swing_up(
         u_max,
         1.0 / rate,
     );
-    let a: f64 = 0.05;
     let mut s = State::for_model(
         &m,
-        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
+        Vector4::new(1.0, 0.0, tilt.sin(), -tilt.cos()),
         Vector4::zeros(),
     )
     .unwrap();
     let enc = Encoder::new(2048).unwrap();
+    let zero = match &mut noise {
+        Some((_, rng)) => [
+            rng.random::<f64>() * enc.resolution(),
+            rng.random::<f64>() * enc.resolution(),
+        ],
+        None => [0.0, 0.0],
+    };
     let mut unwrap = [Unwrap::new(), Unwrap::new()];
     let (mut states, mut ys, mut us) = (Vec::new(), Vec::new(), Vec::new());
     let n = (seconds * rate) as usize;
@@ -251,16 +270,29 @@ fn conventional_swing_up(
         let t = k as f64 / rate;
         let u = sup.control(t, s.q(), s.qd());
         let y = SVector::<f64, 2>::from([
-            enc.read(unwrap[0].next(link_angle(&s.q().as_slice()[0..2]))),
-            enc.read(unwrap[1].next(link_angle(&s.q().as_slice()[2..4]))),
+            enc.read(unwrap[0].next(link_angle(&s.q().as_slice()[0..2])) + zero[0]) - zero[0],
+            enc.read(unwrap[1].next(link_angle(&s.q().as_slice()[2..4])) + zero[1]) - zero[1],
         ]);
         states.push(s);
         ys.push(y);
         us.push(u);
-        s = Rk4::new(1.0 / rate / 10.0)
-            .integrate_steps(&m, &s, t, 10, move |_, _, _| u, |_, _| {})
-            .unwrap()
-            .state;
+        let h = 1.0 / rate / 10.0;
+        for _ in 0..10 {
+            s = Rk4::new(h)
+                .integrate_steps(&m, &s, t, 1, move |_, _, _| u, |_, _| {})
+                .unwrap()
+                .state;
+            if let Some((q, rng)) = &mut noise {
+                // A rate kick along each link's tangent `S q_i`.
+                let (qv, mut v) = (*s.q(), *s.qd());
+                for i in 0..2 {
+                    let kick = gaussian(rng) * (*q * h).sqrt();
+                    v[2 * i] -= kick * qv[2 * i + 1];
+                    v[2 * i + 1] += kick * qv[2 * i];
+                }
+                s = State::for_model(&m, qv, v).unwrap();
+            }
+        }
     }
     (states, ys, us)
 }
@@ -328,6 +360,86 @@ impl MinBy for (f64, f64) {
             self
         }
     }
+}
+
+/// A standard normal deviate (Box–Muller).
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let (a, b): (f64, f64) = (rng.random(), rng.random());
+    (-2.0 * (1.0 - a).ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+}
+
+/// Wilson–Hilferty: the quantile of χ² with `k` degrees of freedom at the normal quantile `z`.
+fn chi2_quantile(k: f64, z: f64) -> f64 {
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// The filter told the truth's process noise must be consistent: the error in its own tangent
+/// coordinates, weighted by its covariance, is χ² with 4 degrees of freedom. Averaged over runs
+/// and over the swing and the balance, it must lie in the 95 % band of the run average, and so
+/// must the balanced phase alone (where quantization alone used to make it 16).
+#[test]
+fn the_filter_is_consistent_on_noisy_swing_ups() {
+    let m = Conventional::new();
+    let q = 1e-2;
+    let mut rng = ChaCha8Rng::seed_from_u64(2207);
+    let runs = 12;
+    let (mut all, mut balanced, mut n_all, mut n_bal) = (0.0, 0.0, 0usize, 0usize);
+    for _ in 0..runs {
+        let tilt = 0.02 + 0.1 * rng.random::<f64>();
+        let (states, ys, us) = noisy_swing_up(6.0, tilt, Some((q, &mut rng)));
+        let sensors = Sensors::<2>::per_link(Conventional::<f64>::MANIFOLDS, 4, 2048, 0.0).unwrap();
+        let q0 = sensors
+            .configuration::<4>(Conventional::<f64>::MANIFOLDS, &ys[0])
+            .unwrap();
+        let start = State::for_model(&m, q0, Vector4::zeros()).unwrap();
+        let var = Encoder::new(2048).unwrap().variance();
+        let p0 = SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from([var, var, 1.0, 1.0]));
+        let mut ekf = Ekf::<_, 4, 1, 4, 2>::new(m, sensors, 500.0, &start, p0)
+            .unwrap()
+            .with_process_noise(&[q, q])
+            .unwrap();
+        for k in 0..states.len() {
+            if k > 0 {
+                ekf.predict(&us[k - 1]).unwrap();
+            }
+            ekf.correct(&ys[k]).unwrap();
+            // On S¹ the filter's basis is ±S q̂; the sign does not change the NEES.
+            let (e, t) = (ekf.q(), states[k].q());
+            let (w, tw) = (rates(&ekf.state()), rates(&states[k]));
+            let err = SVector::<f64, 4>::from([
+                (e[0] * t[1] - e[1] * t[0]).atan2(e[0] * t[0] + e[1] * t[1]),
+                (e[2] * t[3] - e[3] * t[2]).atan2(e[2] * t[2] + e[3] * t[3]),
+                tw[0] - w[0],
+                tw[1] - w[1],
+            ]);
+            let nees = err.dot(&ekf.covariance().cholesky().unwrap().solve(&err));
+            all += nees;
+            n_all += 1;
+            if t[3] > 0.99 {
+                balanced += nees;
+                n_bal += 1;
+            }
+        }
+    }
+    let k = 4.0 * runs as f64;
+    let (lo, hi) = (
+        chi2_quantile(k, -1.959964) / runs as f64,
+        chi2_quantile(k, 1.959964) / runs as f64,
+    );
+    let (all, balanced) = (all / n_all as f64, balanced / n_bal as f64);
+    println!(
+        "NEES {all:.3} overall, {balanced:.3} balanced ({n_bal} samples), band [{lo:.3}, {hi:.3}]"
+    );
+    assert!(
+        n_bal > n_all / 4,
+        "too few balanced samples: {n_bal} of {n_all}"
+    );
+    assert!(lo < all && all < hi, "NEES {all} outside [{lo}, {hi}]");
+    assert!(
+        lo < balanced && balanced < hi,
+        "balanced NEES {balanced} outside [{lo}, {hi}]"
+    );
 }
 
 #[test]

@@ -79,7 +79,7 @@ def test_mismatched_plant_degrades_and_process_noise_recovers(scale):
     y, u, true = _recording(plant)
     best, fc = _best_difference(y, true)
     results = {}
-    for q in (1e-2, 1.0, 100.0):
+    for q in (1e-2, 1e-1, 1.0, 10.0, 100.0):
         est, _ = _filtered(y, u, q_noise=q)
         results[q] = _rmse(est, true)
     text = ", ".join(f"q_noise {q:g}: {r:.4f} ({r / best:.3f}×)" for q, r in results.items())

@@ -3,6 +3,7 @@
 use nalgebra::{ComplexField, SMatrix, SVector};
 
 use super::predict::{rk4_step, Directions};
+use super::quantized::reading_variance;
 use super::sensor::{AtEstimate, Linearized, LinkSlot};
 use super::{EstimateError, Sensors};
 use crate::model::{Manifold, Model};
@@ -355,7 +356,19 @@ where
                 index,
             });
         }
-        let (lin, t) = self.linearized(y);
+        let (mut lin, t) = self.linearized(y);
+        // An encoder's readings of one cell share one error: its variance counts the samples
+        // over which that error stays correlated (`quantized`).
+        for i in 0..NY {
+            if lin.cells[i] > 0.0 {
+                let mut rate_row = SVector::<f64, NX>::zeros();
+                for c in 0..self.dim {
+                    rate_row[self.dim + c] = lin.h[(i, c)];
+                }
+                let rate_std = ComplexField::sqrt(rate_row.dot(&(self.p * rate_row)).max(0.0));
+                lin.r[i] = reading_variance(lin.cells[i], self.h, lin.rates[i], rate_std);
+            }
+        }
         let hp = lin.h * self.p;
         let s = hp * lin.h.transpose() + SMatrix::<f64, NY, NY>::from_diagonal(&lin.r);
         let chol = s.cholesky().ok_or(EstimateError::Diverged)?;

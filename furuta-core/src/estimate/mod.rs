@@ -85,6 +85,7 @@ mod ekf;
 mod encoder;
 mod error;
 mod predict;
+mod quantized;
 mod sensor;
 
 #[cfg(feature = "std")]

@@ -218,6 +218,10 @@ pub(crate) struct Linearized<const NX: usize, const NY: usize> {
     pub(crate) residual: SVector<f64, NY>,
     pub(crate) h: SMatrix<f64, NY, NX>,
     pub(crate) r: SVector<f64, NY>,
+    /// The cell width `Δ` of an encoder's row, 0 elsewhere.
+    pub(crate) cells: SVector<f64, NY>,
+    /// The estimated rate of an encoder's link (rad/s), 0 elsewhere.
+    pub(crate) rates: SVector<f64, NY>,
 }
 
 /// The ingredients of the measurement models at the estimate `(q, q̇)`: the tangent frame `t`
@@ -242,6 +246,8 @@ impl<const NY: usize> Sensors<NY> {
             residual: SVector::zeros(),
             h: SMatrix::zeros(),
             r: SVector::repeat(1.0),
+            cells: SVector::zeros(),
+            rates: SVector::zeros(),
         };
         let mut row = 0;
         for s in self.sensors() {
@@ -270,6 +276,8 @@ fn linearize_one<const NQ: usize, const NX: usize, const NY: usize>(
             out.h[(row, l.col)] =
                 sq[0] * at.t[(l.offset, l.col)] + sq[1] * at.t[(l.offset + 1, l.col)];
             out.r[row] = encoder.variance();
+            out.cells[row] = encoder.resolution();
+            out.rates[row] = sq[0] * at.qd[l.offset] + sq[1] * at.qd[l.offset + 1];
             1
         }
         Sensor::Direction { link, std } => {
