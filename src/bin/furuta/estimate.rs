@@ -36,7 +36,7 @@ pub struct EstimateArgs {
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: f64,
     /// Encoder counts per revolution on the S¹ links (at least 4); the angle noise is Δ²/12,
-    /// Δ = 2π/N.
+    /// Δ = 2π/N, counted once per correlation time while a link stays within a cell.
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub encoder_counts: i64,
     #[command(flatten)]
@@ -327,6 +327,13 @@ impl Visitor for Job {
         let links = state::links(M::MANIFOLDS);
         let torques = state::meta::<M, NQ, NU>().torques;
         let rec = read(&self.text, &self.data, &links, torques, self.config.rate)?;
+        let given = self.config.q_noise.len();
+        if given != 1 && given != links.len() {
+            return Err(Failure::Usage(format!(
+                "--q-noise: {given} values; give one for every link or one per link ({} for {name})",
+                links.len()
+            )));
+        }
         let mut filter = link_filter(model, &self.config, &rec.y[0])
             .ok_or_else(|| {
                 Failure::Usage(format!(
