@@ -9,8 +9,9 @@
 //! the step (the generated Jacobians, no finite differences), and the update goes through the
 //! chart of each link. It is allocation-free per step and works without `std`.
 //!
-//! - [`Sensor`], [`Sensors`]: encoder angles of S¹ links (quantization noise `Δ²/12`, wrapping
-//!   handled), the direction of a link on the sphere (e.g. an IMU's pendulum axis), ambient
+//! - [`Sensor`], [`Sensors`]: encoder angles of S¹ links (quantization noise `Δ²/12`, counted
+//!   once per correlation time of the quantization error while a link stays within a cell;
+//!   wrapping handled), the direction of a link on the sphere (e.g. an IMU's pendulum axis), ambient
 //!   components of `q` or `q̇`; a rig's sensors are declared in code.
 //! - [`Encoder`], [`link_angle`], [`wrap_angle`], [`Unwrap`]: what an encoder reads.
 //! - [`FilteredDifference`]: the lab practice, a first-order filtered difference of the angles

@@ -13,7 +13,10 @@ pub enum Sensor {
     /// An encoder on S¹ link `link` (0-based): reads the link's angle [`link_angle`] (rad, any
     /// branch: the residual is wrapped into `(−π, π]`), quantized by `encoder` to the lower
     /// edge of its count's interval ([`Encoder::read`]); the model takes the interval's middle,
-    /// `y + Δ/2`, with the quantization's variance `Δ²/12`. One component.
+    /// `y + Δ/2`, with the quantization's variance `Δ²/12`, multiplied by the number of
+    /// samples in the quantization error's correlation time while the link crosses a cell in
+    /// more than `3√3` samples (successive readings of one cell share one error; see
+    /// `docs/estimation.md`). One component.
     Encoder {
         /// The link.
         link: usize,
