@@ -285,6 +285,9 @@ impl<const LINKS: u32, const NL: usize, const NQ: usize, const NU: usize> Model<
             input.as_slice(),
         ))
     }
+    fn input_matrix(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NU> {
+        matrix(&self.program.input_matrix(&self.params, q.as_slice()))
+    }
     fn generalized_force_velocity_jacobian(
         &self,
         q: &SVector<f64, NQ>,

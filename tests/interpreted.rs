@@ -130,6 +130,16 @@ where
             m.generalized_force_velocity_jacobian(&q, &qd, &u)
                 .as_slice(),
         );
+        let g = m.input_matrix(&q);
+        put("G", g.as_slice());
+        // τ is affine in u: τ(q, q̇, u) = τ(q, q̇, 0) + G(q) u (an independent check of `G`).
+        let tau0 = m.generalized_force(&q, &qd, &SVector::zeros());
+        let affine = tau0 + g * u - m.generalized_force(&q, &qd, &u);
+        assert!(
+            affine.norm() <= 1e-12 * (1.0 + tau0.norm() + (g * u).norm()),
+            "{} trial {trial}: τ − τ₀ − G u = {affine}",
+            M::NAME
+        );
         put("residual", m.residual(&q, &qd, &qdd, &u).as_slice());
         let fd = m.forward_dynamics(&q, &qd, &u);
         put("qdd", fd.as_slice());

@@ -223,7 +223,7 @@ fn inherent(f: &Fallback) -> TokenStream {
     };
     let forwarded = FORWARDED.iter().map(|fw| {
         let (n, params, ret) = fw.signature(krate, &nq, &nu);
-        let generics = if fw.takes_input() { &gu } else { &g };
+        let generics = if fw.sized_by_inputs() { &gu } else { &g };
         quote!(pub fn #n #generics (&self, #params) -> #ret #never)
     });
     let consts = constants(f);

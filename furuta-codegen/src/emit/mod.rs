@@ -438,6 +438,8 @@ pub(crate) enum Returns {
     Matrices,
     /// `Jacobians<Scalar, NQ, NU>`.
     Jacobians,
+    /// An NQ × NU matrix.
+    InputMatrix,
 }
 
 /// The `Model` methods forwarded to the inherent methods.
@@ -471,6 +473,11 @@ pub(crate) const FORWARDED: &[Forwarded] = &[
         name: "generalized_force_velocity_jacobian",
         args: &["q", "qd", "input"],
         ret: Returns::Matrix,
+    },
+    Forwarded {
+        name: "input_matrix",
+        args: &["q"],
+        ret: Returns::InputMatrix,
     },
     Forwarded {
         name: "momentum_jacobian",
@@ -527,6 +534,7 @@ impl Forwarded {
             Returns::Matrix => m,
             Returns::Matrices => quote!((#m, #m)),
             Returns::Jacobians => quote!(#krate::Jacobians<Scalar, #nq, #nu>),
+            Returns::InputMatrix => quote!(#na::SMatrix<Scalar, #nq, #nu>),
         };
         (name, quote!(#(#params),*), ret)
     }
@@ -534,6 +542,12 @@ impl Forwarded {
     /// True when the method takes the input vector.
     pub(crate) fn takes_input(&self) -> bool {
         self.args.contains(&"input")
+    }
+
+    /// True when the signature involves the number of inputs (an input argument or a matrix of
+    /// one column per input).
+    pub(crate) fn sized_by_inputs(&self) -> bool {
+        self.takes_input() || matches!(self.ret, Returns::InputMatrix)
     }
 }
 

@@ -84,6 +84,8 @@ struct Tapes {
     kinetic_gradient_jacobians: Tape,
     force_velocity_jacobian: Tape,
     force: Tape,
+    /// `G(q) = ∂τ/∂u` (column-major).
+    input_matrix: Tape,
     equations: Tape,
     /// The lower triangle's nonzeros of `A` (row by row), `c`, then `|q̇_i|²` per link.
     system: Tape,
@@ -268,6 +270,7 @@ impl Interpreted {
         kgj.extend(column_major(&kgqd));
         let momentum_jac = jacobian_of(&momentum, &qs);
         let force_jac = jacobian_of(&tau, &qds);
+        let input_jac = jacobian_of(&tau, &us);
 
         // The solved system, as `bind_system` puts it into one graph, in the emitter's plan.
         let plan = crate::emit::rust::solve::Plan::choose(&names, mech);
@@ -292,6 +295,7 @@ impl Interpreted {
             kinetic_gradient_jacobians: Tape::new(&kgj),
             force_velocity_jacobian: Tape::new(&column_major(&force_jac)),
             force: Tape::new(&tau.data.iter().collect::<Vec<_>>()),
+            input_matrix: Tape::new(&column_major(&input_jac)),
             equations: Tape::new(&stack(&mech.equations).data.iter().collect::<Vec<_>>()),
             system: Tape::new(&system),
             system_derivatives: Tape::new(&derivs),
@@ -475,6 +479,10 @@ impl Interpreted {
     /// The generalized force `τ(q, q̇, u)` (torques, motors, friction).
     pub fn generalized_force(&self, p: &[f64], q: &[f64], qd: &[f64], u: &[f64]) -> Vec<f64> {
         self.eval(&self.tapes.force, p, q, qd, &[], u)
+    }
+    /// The input matrix `G(q) = ∂τ/∂u` of `τ = τ₀(q, q̇) + G(q) u` (column-major, NQ × NU).
+    pub fn input_matrix(&self, p: &[f64], q: &[f64]) -> Vec<f64> {
+        self.eval(&self.tapes.input_matrix, p, q, &[], &[], &[])
     }
     /// `∂τ/∂q̇` (column-major).
     pub fn generalized_force_velocity_jacobian(

@@ -114,7 +114,43 @@ impl<const NQ: usize, const NU: usize> LocalLqr<NQ, NU> {
             }));
         }
         let design = lqr(&lin.a, &lin.b, q, r)?;
-        Ok(LocalLqr {
+        Ok(Self::with_design(manifolds, lin, design, q, r))
+    }
+
+    /// The LQR of a linearization at a rest point designed for a digital loop of sample period
+    /// `period` with a zero-order hold: the discrete regulator ([`dlqr`](super::dlqr)) of the
+    /// exact sampled linearization ([`discretize`](super::discretize)), weights `Q`, `R` per
+    /// sample. Its [`Lqr`] holds the discrete `K`, `S` and closed-loop eigenvalues (inside the
+    /// unit circle).
+    ///
+    /// # Errors
+    /// As [`LocalLqr::from_linearization`], with [`dare`](super::dare)'s errors.
+    pub fn from_linearization_sampled(
+        manifolds: &'static [Manifold],
+        lin: &Linearization<NQ, NU>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        period: f64,
+    ) -> Result<Self, ControlError> {
+        if lin.qd.iter().any(|v| *v != 0.0) {
+            return Err(ControlError::Analysis(AnalysisError::NotAtRest {
+                velocity: lin.qd.norm(),
+                accel: lin.drift.norm(),
+            }));
+        }
+        let (ad, bd) = super::discretize(&lin.a, &lin.b, period)?;
+        let design = super::dlqr(&ad, &bd, q, r)?;
+        Ok(Self::with_design(manifolds, lin, design, q, r))
+    }
+
+    fn with_design(
+        manifolds: &'static [Manifold],
+        lin: &Linearization<NQ, NU>,
+        design: Lqr,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+    ) -> Self {
+        LocalLqr {
             manifolds,
             frames: frames(manifolds, &lin.chart),
             design_chart: lin.chart.clone(),
@@ -126,7 +162,7 @@ impl<const NQ: usize, const NU: usize> LocalLqr<NQ, NU> {
             min_cos: 0.0,
             free: Vec::new(),
             left: RefCell::new(None),
-        })
+        }
     }
 
     /// Restricts the region of validity to `q_i · q*_i ≥ min_cos` on every link (clamped to

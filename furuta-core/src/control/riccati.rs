@@ -269,33 +269,8 @@ pub fn care(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, ControlError> {
+    check_problem(a, b, q, r)?;
     let n = a.nrows();
-    let m = b.ncols();
-    check_shape("A", a, (n, n))?;
-    check_shape("B", b, (n, m))?;
-    check_shape("Q", q, (n, n))?;
-    check_shape("R", r, (m, m))?;
-    for (what, x) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite { what });
-        }
-    }
-    check_symmetric("Q", q)?;
-    check_symmetric("R", r)?;
-    let q_min = min_eigenvalue(q);
-    if q_min < -SYMMETRY_TOL * q.norm().max(f64::MIN_POSITIVE) {
-        return Err(ControlError::NotPositiveSemidefinite {
-            what: "Q",
-            min_eigenvalue: q_min,
-        });
-    }
-    let r_min = min_eigenvalue(r);
-    if m == 0 || r_min <= SYMMETRY_TOL * r.norm() || r.clone().cholesky().is_none() {
-        return Err(ControlError::NotPositiveDefinite {
-            what: "R",
-            min_eigenvalue: r_min,
-        });
-    }
     if n == 0 {
         return Ok(DMatrix::zeros(0, 0));
     }
@@ -349,6 +324,44 @@ pub fn care(
     Ok(s)
 }
 
+/// The checks both Riccati equations make of their data: shapes, finite entries, `Q` symmetric
+/// positive semidefinite, `R` symmetric positive definite.
+pub(super) fn check_problem(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(), ControlError> {
+    let n = a.nrows();
+    let m = b.ncols();
+    check_shape("A", a, (n, n))?;
+    check_shape("B", b, (n, m))?;
+    check_shape("Q", q, (n, n))?;
+    check_shape("R", r, (m, m))?;
+    for (what, x) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(ControlError::NonFinite { what });
+        }
+    }
+    check_symmetric("Q", q)?;
+    check_symmetric("R", r)?;
+    let q_min = min_eigenvalue(q);
+    if q_min < -SYMMETRY_TOL * q.norm().max(f64::MIN_POSITIVE) {
+        return Err(ControlError::NotPositiveSemidefinite {
+            what: "Q",
+            min_eigenvalue: q_min,
+        });
+    }
+    let r_min = min_eigenvalue(r);
+    if m == 0 || r_min <= SYMMETRY_TOL * r.norm() || r.clone().cholesky().is_none() {
+        return Err(ControlError::NotPositiveDefinite {
+            what: "R",
+            min_eigenvalue: r_min,
+        });
+    }
+    Ok(())
+}
+
 fn check_shape(
     what: &'static str,
     x: &DMatrix<f64>,
@@ -388,14 +401,14 @@ fn min_eigenvalue(x: &DMatrix<f64>) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn symmetrize(x: &mut DMatrix<f64>) {
+pub(super) fn symmetrize(x: &mut DMatrix<f64>) {
     let t = x.transpose();
     *x += t;
     *x *= 0.5;
 }
 
 /// The inverse of a symmetric positive definite matrix (checked beforehand).
-fn spd_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
+pub(super) fn spd_inverse(r: &DMatrix<f64>) -> DMatrix<f64> {
     let mut inv = match r.clone().cholesky() {
         Some(c) => c.inverse(),
         None => DMatrix::from_element(r.nrows(), r.ncols(), f64::NAN),

@@ -128,7 +128,19 @@ where
         self
     }
 
-    /// `c*`: the largest level of `xᵀSx` on which the LQR's input stays within the limit.
+    /// Catches on the level set of a [`CatchRegion`](super::CatchRegion), `xᵀSx ≤ c`, and
+    /// releases above `release · c` (`release ≥ 1`: hysteresis).
+    #[must_use]
+    pub fn with_catch_region(mut self, region: &super::CatchRegion, release: f64) -> Self {
+        self.level = region.level;
+        self.catch = 1.0;
+        self.release = release.max(1.0);
+        self
+    }
+
+    /// The unit of the catch and release levels: `c*` (the largest level of `xᵀSx` on which
+    /// the LQR's input stays within the limit), or the level of the catch region given with
+    /// [`Supervisor::with_catch_region`].
     #[must_use]
     pub fn unsaturated_level(&self) -> f64 {
         self.level
@@ -184,7 +196,7 @@ where
 }
 
 /// `min_j u_max,j² / (K_j S⁻¹ K_jᵀ)` (infinite for a zero gain row, zero if `S` is singular).
-fn unsaturated_level<const NQ: usize, const NU: usize>(
+pub(super) fn unsaturated_level<const NQ: usize, const NU: usize>(
     lqr: &LocalLqr<NQ, NU>,
     u_max: &SVector<f64, NU>,
 ) -> f64 {

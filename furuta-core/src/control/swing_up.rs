@@ -101,11 +101,10 @@ where
         }
         let mut unactuated = SVector::<f64, NQ>::from_element(1.0);
         let mut turned = [None; NU];
+        // The input matrix G(q) of τ = τ₀(q, q̇) + G(q) u: column j is input j's direction.
+        let g = model.input_matrix(upright);
         for (j, turned_j) in turned.iter_mut().enumerate() {
-            let mut e = SVector::<f64, NU>::zeros();
-            e[j] = 1.0;
-            // At rest friction and back-EMF vanish: what remains is the input's direction.
-            let f = model.generalized_force(upright, &SVector::<f64, NQ>::zeros(), &e);
+            let f = g.column(j);
             let mut moved = false;
             for (_, o, m) in offsets(M::MANIFOLDS) {
                 let n = m.ambient();
@@ -329,8 +328,8 @@ where
 }
 
 /// The default limit of each input, in the input's own units: the [`default_torque_limit`]
-/// divided by the generalized force one unit of the input exerts at rest at the inverted
-/// equilibrium (`|τ(q, 0, e_j)|`). For a torque input that force is 1 and the limit is the torque
+/// divided by the generalized force one unit of the input exerts at the inverted equilibrium,
+/// the norm of column `j` of the input matrix [`Model::input_matrix`] (`τ = τ₀ + G u`). For a torque input that force is 1 and the limit is the torque
 /// limit in N·m; for a DC-motor voltage it is `kt / Rm` and the limit is the voltage (V) whose
 /// stall torque equals the torque limit.
 ///
@@ -365,12 +364,9 @@ where
     let torque = default_torque_limit(model)?;
     let up = Equilibrium::inverted(model).map_err(ControlError::Analysis)?;
     let mut limit = SVector::<f64, NU>::zeros();
+    let g = model.input_matrix(&up.q);
     for j in 0..NU {
-        let mut e = SVector::<f64, NU>::zeros();
-        e[j] = 1.0;
-        let gain = model
-            .generalized_force(&up.q, &SVector::<f64, NQ>::zeros(), &e)
-            .norm();
+        let gain = g.column(j).norm();
         if !(gain.is_finite() && gain > 0.0) {
             return Err(ControlError::NoInput);
         }

@@ -293,6 +293,12 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
         qd: &SVector<Self::Scalar, NQ>,
         input: &SVector<Self::Scalar, NU>,
     ) -> SMatrix<Self::Scalar, NQ, NQ>;
+    /// The input matrix `G(q) = ∂τ/∂u` of [`generalized_force`](Model::generalized_force),
+    /// which is affine in the inputs: `τ(q, q̇, u) = τ₀(q, q̇) + G(q) u`. Column `j` is the
+    /// generalized force of a unit of input `j`: `S q_i` for a torque on S¹ link `i`,
+    /// `kt / Rm · S q_i` for a motor voltage (the back-EMF and friction are in `τ₀`). Generated
+    /// from the same polynomials as `τ`.
+    fn input_matrix(&self, q: &SVector<Self::Scalar, NQ>) -> SMatrix<Self::Scalar, NQ, NU>;
     /// Residual of the equations of motion (zero exactly on solutions).
     fn residual(
         &self,

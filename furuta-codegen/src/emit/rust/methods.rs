@@ -17,6 +17,7 @@ pub fn methods(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Vec<Method> {
     out.extend(gradients(ctx, names, mech));
     out.extend(implicit_jacobians(ctx, names, mech));
     out.extend(forces(ctx, names, mech));
+    out.push(input_matrix(ctx, names, mech));
     out.push(residual(ctx, names, mech));
     out.push(super::forward::forward(ctx, names, mech));
     out.push(super::jacobians::jacobians(ctx, names, mech));
@@ -354,6 +355,21 @@ fn forces(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Vec<Method> {
             &stack(&mech.tau),
         ),
     ]
+}
+
+/// `input_matrix`: `G(q) = ∂τ/∂u`, the input matrix of `τ(q, q̇, u) = τ₀(q, q̇) + G(q) u` (the
+/// generalized force is affine in the inputs, so `G` depends on `q` and the parameters only).
+fn input_matrix(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Method {
+    let inputs: Vec<Sym> = (0..names.inputs.len())
+        .map(|k| Sym::Input(k as u16))
+        .collect();
+    matrix_fn(
+        ctx,
+        names,
+        ("input_matrix", "Input matrix `G(q) = ∂τ/∂u` of `τ(q, q̇, u) = generalized_force(q, q̇, u) = τ₀(q, q̇) + G(q) u` (column j is the generalized force of a unit of input j: `S q_i` for a torque, `kt / Rm · S q_i` for a motor voltage)."),
+        args(ctx, names, false, false),
+        &jacobian_of(&stack(&mech.tau), &inputs),
+    )
 }
 
 /// `Σ_k x_k y_k`, counted.

@@ -138,6 +138,10 @@ fn model_impl(ctx: &EmitCtx, t: &Target, prepared: &Ident) -> TokenStream {
                 <#name<Scalar> as #m>::generalized_force_velocity_jacobian(&self.model, q, qd, input)
             }
             #[inline]
+            fn input_matrix(&self, q: &#vq) -> #na::SMatrix<Scalar, #nq, #nu> {
+                <#name<Scalar> as #m>::input_matrix(&self.model, q)
+            }
+            #[inline]
             fn residual(&self, q: &#vq, qd: &#vq, qdd: &#vq, input: &#vu) -> #vq {
                 <#name<Scalar> as #m>::residual(&self.model, q, qd, qdd, input)
             }

@@ -1,0 +1,334 @@
+//! A digital control loop around any controller: sampling at a fixed rate, a zero-order hold, an
+//! optional one-sample computation delay, and encoders with a state estimate.
+
+use core::cell::Cell;
+use core::f64::consts::TAU;
+
+use nalgebra::SVector;
+
+use super::controller::{sample_index, Controller};
+use crate::model::Manifold;
+use crate::state::offsets;
+
+/// What the controller of a [`SampledLoop`] is given of the plant at each sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sensing {
+    /// The exact state `(q, q̇)`.
+    Exact,
+    /// Encoders of `counts` counts per revolution on every joint angle, and an estimate of the
+    /// velocities from them ([`FilteredDifference`]).
+    ///
+    /// An S¹ link's encoder reads the link's angle `atan2(q_y, q_x)`. An S² link is read as on
+    /// a two-axis gimbal (a Cardan joint with an encoder on each axis, the usual mount of a
+    /// spherical pendulum on a rig): `q = R_x(α) R_y(β) e₃ = (sin β, −sin α cos β, cos α cos β)`,
+    /// and each of `α = atan2(−q_y, q_z)`, `β = atan2(q_x, √(q_y² + q_z²))` is quantized.
+    Encoders {
+        /// Counts per revolution (at least 4).
+        counts: u32,
+        /// Cut-off [rad/s] of the first-order filter of the differenced angles.
+        cutoff: f64,
+    },
+}
+
+/// The default cut-off of the velocity filter, as a fraction of the sample rate in rad/s: a
+/// quarter of the Nyquist frequency `π/h`.
+pub const CUTOFF_FRACTION: f64 = 0.25;
+
+/// An encoder's reading of an angle: the centre of its count, `(⌊θ N / 2π⌋ + ½) 2π / N`.
+///
+/// ```
+/// use furuta_core::control::quantize;
+/// let q = quantize(0.001, 2048);
+/// assert!((q - 0.5 * std::f64::consts::TAU / 2048.0).abs() < 1e-15);
+/// assert!((quantize(1.0, 2048) - 1.0).abs() <= 0.5 * std::f64::consts::TAU / 2048.0);
+/// ```
+#[must_use]
+pub fn quantize(angle: f64, counts: u32) -> f64 {
+    let step = TAU / f64::from(counts);
+    ((angle / step).floor() + 0.5) * step
+}
+
+/// What the encoders of `manifolds` read of the configuration `q` (each link's angles quantized
+/// to `counts` per revolution, see [`Sensing::Encoders`]), returned as the configuration they
+/// stand for.
+#[must_use]
+pub fn encoder_reading<const NQ: usize>(
+    manifolds: &[Manifold],
+    q: &SVector<f64, NQ>,
+    counts: u32,
+) -> SVector<f64, NQ> {
+    let mut out = *q;
+    for (_, o, m) in offsets(manifolds) {
+        match m {
+            Manifold::S1 => {
+                let a = quantize(q[o + 1].atan2(q[o]), counts);
+                out[o] = a.cos();
+                out[o + 1] = a.sin();
+            }
+            Manifold::S2 => {
+                let (x, y, z) = (q[o], q[o + 1], q[o + 2]);
+                let alpha = quantize((-y).atan2(z), counts);
+                let beta = quantize(x.atan2(y.hypot(z)), counts);
+                out[o] = beta.sin();
+                out[o + 1] = -alpha.sin() * beta.cos();
+                out[o + 2] = alpha.cos() * beta.cos();
+            }
+        }
+    }
+    out
+}
+
+/// The baseline velocity estimate from sampled positions: the difference of consecutive
+/// readings over the period, projected onto the tangent space (for S¹ links the wrapped angle
+/// difference times the tangent `S q`), through a first-order low-pass filter
+/// `v ← a v + (1 − a) Δq/h`, `a = e^{−ω_c h}`.
+#[derive(Clone, Copy, Debug)]
+pub struct FilteredDifference<const NQ: usize> {
+    /// The last reading.
+    last: SVector<f64, NQ>,
+    /// The filtered velocity.
+    velocity: SVector<f64, NQ>,
+    /// Samples seen.
+    samples: usize,
+}
+
+impl<const NQ: usize> FilteredDifference<NQ> {
+    /// A filter whose first reading will be `q` (velocity zero).
+    #[must_use]
+    pub fn new(q: &SVector<f64, NQ>) -> Self {
+        FilteredDifference {
+            last: *q,
+            velocity: SVector::zeros(),
+            samples: 0,
+        }
+    }
+
+    /// Takes the reading `q` a period `h` after the last one; returns the velocity estimate
+    /// (tangent at `q`) with cut-off `cutoff` [rad/s].
+    pub fn update(
+        &mut self,
+        manifolds: &[Manifold],
+        q: &SVector<f64, NQ>,
+        h: f64,
+        cutoff: f64,
+    ) -> SVector<f64, NQ> {
+        if self.samples > 0 {
+            let raw = difference(manifolds, &self.last, q) / h;
+            // The first difference initialises the filter, later ones are filtered.
+            let a = if self.samples == 1 {
+                0.0
+            } else {
+                (-cutoff * h).exp()
+            };
+            self.velocity = transport(manifolds, &self.velocity, q) * a + raw * (1.0 - a);
+        }
+        self.last = *q;
+        self.samples += 1;
+        self.velocity
+    }
+}
+
+/// `(q₁ − q₀)` as a tangent vector at `q₁`: the wrapped angle difference along `S q₁` on S¹, the
+/// projected chord on S².
+fn difference<const NQ: usize>(
+    manifolds: &[Manifold],
+    q0: &SVector<f64, NQ>,
+    q1: &SVector<f64, NQ>,
+) -> SVector<f64, NQ> {
+    let mut out = SVector::<f64, NQ>::zeros();
+    for (_, o, m) in offsets(manifolds) {
+        match m {
+            Manifold::S1 => {
+                let (x0, y0, x1, y1) = (q0[o], q0[o + 1], q1[o], q1[o + 1]);
+                let d = (x0 * y1 - y0 * x1).atan2(x0 * x1 + y0 * y1);
+                out[o] = -d * y1;
+                out[o + 1] = d * x1;
+            }
+            Manifold::S2 => {
+                let c = q1.fixed_rows::<3>(o) - q0.fixed_rows::<3>(o);
+                let n = q1.fixed_rows::<3>(o);
+                let t = c - n * n.dot(&c);
+                out.fixed_rows_mut::<3>(o).copy_from(&t);
+            }
+        }
+    }
+    out
+}
+
+/// A tangent vector carried to the tangent space at `q` (S¹: the same rate along `S q`; S²:
+/// projected).
+fn transport<const NQ: usize>(
+    manifolds: &[Manifold],
+    v: &SVector<f64, NQ>,
+    q: &SVector<f64, NQ>,
+) -> SVector<f64, NQ> {
+    let mut out = *v;
+    for (_, o, m) in offsets(manifolds) {
+        match m {
+            Manifold::S1 => {
+                let (x, y) = (q[o], q[o + 1]);
+                let rate = v[o].hypot(v[o + 1]) * (v[o + 1] * x - v[o] * y).signum();
+                out[o] = -rate * y;
+                out[o + 1] = rate * x;
+            }
+            Manifold::S2 => {
+                let n = q.fixed_rows::<3>(o);
+                let w = v.fixed_rows::<3>(o);
+                let t = w - n * n.dot(&w);
+                out.fixed_rows_mut::<3>(o).copy_from(&t);
+            }
+        }
+    }
+    out
+}
+
+#[derive(Clone, Copy, Debug)]
+struct LoopMemory<const NQ: usize, const NU: usize> {
+    t0: f64,
+    k: f64,
+    last: f64,
+    /// The input applied now.
+    applied: SVector<f64, NU>,
+    /// With a delay: the input computed at the last sample, applied from the next.
+    pending: SVector<f64, NU>,
+    filter: FilteredDifference<NQ>,
+    /// The estimate the controller was given at the last sample.
+    estimate: (SVector<f64, NQ>, SVector<f64, NQ>),
+}
+
+/// A digital controller around `inner`: at the first call at or after each sample time
+/// `t0 + k h` it reads the plant ([`Sensing`]), gives `inner` what it read (with encoders, the
+/// quantized configuration and the [`FilteredDifference`] velocity), and holds the input until
+/// the next sample. With `delay` the input computed at a sample is applied from the next one (a
+/// computation that takes one period), zero before.
+///
+/// ```
+/// use furuta_core::control::{Controller, SampledLoop, Sensing};
+/// use furuta_core::model::Manifold;
+/// use furuta_core::nalgebra::SVector;
+/// // A law that reports the rate it is given: with encoders it sees the estimate.
+/// let law = |_t: f64, q: &SVector<f64, 2>, qd: &SVector<f64, 2>| {
+///     SVector::<f64, 1>::new(q[0] * qd[1] - q[1] * qd[0])
+/// };
+/// let sensing = Sensing::Encoders { counts: 4096, cutoff: 1e9 };
+/// let c = SampledLoop::new(law, &[Manifold::S1], 0.01, false, sensing);
+/// let at = |t: f64| {
+///     let a = 2.0 * t; // turning at 2 rad/s
+///     (SVector::<f64, 2>::new(a.cos(), a.sin()), SVector::<f64, 2>::new(-2.0 * a.sin(), 2.0 * a.cos()))
+/// };
+/// for k in 0..5 {
+///     let (q, qd) = at(0.01 * k as f64);
+///     let u = c.control(0.01 * k as f64, &q, &qd);
+///     if k >= 2 {
+///         assert!((u[0] - 2.0).abs() < 0.2, "{u}");
+///     }
+/// }
+/// ```
+#[derive(Clone, Debug)]
+pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
+    /// The law run at each sample.
+    pub inner: C,
+    /// The sample period [s].
+    pub period: f64,
+    /// A one-sample computation delay.
+    pub delay: bool,
+    /// What the law is given.
+    pub sensing: Sensing,
+    manifolds: &'static [Manifold],
+    memory: Cell<Option<LoopMemory<NQ, NU>>>,
+}
+
+impl<C, const NQ: usize, const NU: usize> SampledLoop<C, NQ, NU>
+where
+    C: Controller<NQ, NU>,
+{
+    /// `inner` sampled every `period` seconds on a model with links `manifolds`.
+    #[must_use]
+    pub fn new(
+        inner: C,
+        manifolds: &'static [Manifold],
+        period: f64,
+        delay: bool,
+        sensing: Sensing,
+    ) -> Self {
+        SampledLoop {
+            inner,
+            period,
+            delay,
+            sensing,
+            manifolds,
+            memory: Cell::new(None),
+        }
+    }
+
+    /// The state the law was given at the last sample (the estimate, with encoders).
+    #[must_use]
+    pub fn estimate(&self) -> Option<(SVector<f64, NQ>, SVector<f64, NQ>)> {
+        self.memory.get().map(|m| m.estimate)
+    }
+
+    /// Reads the plant at a sample and runs the law.
+    fn sample(
+        &self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        mem: &mut LoopMemory<NQ, NU>,
+    ) {
+        let (qe, qde) = match self.sensing {
+            Sensing::Exact => (*q, *qd),
+            Sensing::Encoders { counts, cutoff } => {
+                let r = encoder_reading(self.manifolds, q, counts);
+                let v = mem.filter.update(self.manifolds, &r, self.period, cutoff);
+                (r, v)
+            }
+        };
+        mem.estimate = (qe, qde);
+        let u = self.inner.control(t, &qe, &qde);
+        if self.delay {
+            mem.applied = mem.pending;
+            mem.pending = u;
+        } else {
+            mem.applied = u;
+        }
+    }
+}
+
+impl<C, const NQ: usize, const NU: usize> Controller<NQ, NU> for SampledLoop<C, NQ, NU>
+where
+    C: Controller<NQ, NU>,
+{
+    fn control(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
+        let mut mem = match self.memory.get() {
+            Some(m) if t >= m.last => m,
+            _ => {
+                self.inner.reset();
+                let mut m = LoopMemory {
+                    t0: t,
+                    k: 0.0,
+                    last: t,
+                    applied: SVector::zeros(),
+                    pending: SVector::zeros(),
+                    filter: FilteredDifference::new(q),
+                    estimate: (*q, *qd),
+                };
+                self.sample(t, q, qd, &mut m);
+                self.memory.set(Some(m));
+                return m.applied;
+            }
+        };
+        let k = sample_index(t, mem.t0, self.period);
+        if k > mem.k {
+            mem.k = k;
+            self.sample(t, q, qd, &mut mem);
+        }
+        mem.last = t;
+        self.memory.set(Some(mem));
+        mem.applied
+    }
+
+    fn reset(&self) {
+        self.memory.set(None);
+        self.inner.reset();
+    }
+}
