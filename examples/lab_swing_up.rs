@@ -85,7 +85,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     };
     let delay = std::env::var("LAB_DELAY").is_ok();
-    let c = SampledLoop::new(sup, <Lab as Model<4, 1>>::MANIFOLDS, period, delay, sensing);
+    let mut c = SampledLoop::new(sup, <Lab as Model<4, 1>>::MANIFOLDS, period, delay, sensing);
+    if std::env::var("LAB_PREDICT").is_ok() {
+        c = c.with_prediction(m.clone());
+    }
+    let trace = std::env::var("LAB_TRACE").is_ok();
     let balanced_from = Cell::new(None::<f64>);
     let worst_late = Cell::new(0.0f64);
     let steps = (t_end / period * 4.0).round() as usize;
@@ -98,6 +102,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         } else {
             balanced_from.set(None);
+        }
+        if trace && (t * 10.0).fract() < 1e-9 {
+            println!(
+                "t {t:.2} tilt {tilt:.4} arm rate {:.3} est {:?}",
+                q[0] * s.qd()[1] - q[1] * s.qd()[0],
+                c.estimate().map(|(a, b)| (a[2].atan2(a[3]), b[2], b[3]))
+            );
         }
         if t > t_end - 3.0 {
             worst_late.set(worst_late.get().max(tilt));

@@ -166,7 +166,13 @@ where
 {
     fn control(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
         let held = match self.held.get() {
-            Some(h) if t >= h.last && self.period.is_finite() && self.period > 0.0 => {
+            // A time a hair before the last one (an integrator's step time and its last stage's
+            // `t + h` can differ in the last bits) continues the run.
+            Some(h)
+                if self.period.is_finite()
+                    && self.period > 0.0
+                    && t >= h.last - 1e-9 * self.period =>
+            {
                 let k = sample_index(t, h.t0, self.period);
                 if k > h.k {
                     Held {

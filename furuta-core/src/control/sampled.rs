@@ -3,12 +3,30 @@
 
 use core::cell::Cell;
 use core::f64::consts::TAU;
+use std::sync::Arc;
 
 use nalgebra::SVector;
 
 use super::controller::{sample_index, Controller};
-use crate::model::Manifold;
-use crate::state::offsets;
+use crate::integrate::{FixedStep, Rk4};
+use crate::model::{Manifold, Model};
+use crate::state::{offsets, State};
+
+/// The state a period `h` ahead of `(q, q̇)` under a held input `u` (see
+/// [`SampledLoop::with_prediction`]).
+pub type Predictor<const NQ: usize, const NU: usize> = Arc<
+    dyn Fn(
+            &SVector<f64, NQ>,
+            &SVector<f64, NQ>,
+            &SVector<f64, NU>,
+            f64,
+        ) -> (SVector<f64, NQ>, SVector<f64, NQ>)
+        + Send
+        + Sync,
+>;
+
+/// Integration steps of a prediction over one period.
+const PREDICTION_STEPS: usize = 4;
 
 /// What the controller of a [`SampledLoop`] is given of the plant at each sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -224,7 +242,7 @@ struct LoopMemory<const NQ: usize, const NU: usize> {
 ///     }
 /// }
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
     /// The law run at each sample.
     pub inner: C,
@@ -235,7 +253,22 @@ pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
     /// What the law is given.
     pub sensing: Sensing,
     manifolds: &'static [Manifold],
+    predictor: Option<Predictor<NQ, NU>>,
     memory: Cell<Option<LoopMemory<NQ, NU>>>,
+}
+
+impl<C: core::fmt::Debug, const NQ: usize, const NU: usize> core::fmt::Debug
+    for SampledLoop<C, NQ, NU>
+{
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SampledLoop")
+            .field("inner", &self.inner)
+            .field("period", &self.period)
+            .field("delay", &self.delay)
+            .field("sensing", &self.sensing)
+            .field("predicts", &self.predictor.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 impl<C, const NQ: usize, const NU: usize> SampledLoop<C, NQ, NU>
@@ -257,8 +290,40 @@ where
             delay,
             sensing,
             manifolds,
+            predictor: None,
             memory: Cell::new(None),
         }
+    }
+
+    /// With a delay, gives the law the state predicted by `model` for the next sample (when the
+    /// input it computes will be applied): the estimate integrated over one period (RK4, four
+    /// steps) under the input held until then. This compensates the delay for any law; the
+    /// LQR then acts on the state its input will meet.
+    #[must_use]
+    pub fn with_prediction<M>(mut self, model: M) -> Self
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+    {
+        let predict =
+            move |q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>, u: &SVector<f64, NU>, h: f64| {
+                let held = *u;
+                let law = move |_t: f64, _q: &SVector<f64, NQ>, _qd: &SVector<f64, NQ>| held;
+                match State::new_projected(M::MANIFOLDS, *q, *qd).map(|s0| {
+                    Rk4::new(h / PREDICTION_STEPS as f64).integrate_steps(
+                        &model,
+                        &s0,
+                        0.0,
+                        PREDICTION_STEPS,
+                        law,
+                        |_, _| {},
+                    )
+                }) {
+                    Ok(Ok(run)) => (*run.state.q(), *run.state.qd()),
+                    _ => (*q, *qd),
+                }
+            };
+        self.predictor = Some(Arc::new(predict));
+        self
     }
 
     /// The state the law was given at the last sample (the estimate, with encoders).
@@ -284,7 +349,14 @@ where
             }
         };
         mem.estimate = (qe, qde);
-        let u = self.inner.control(t, &qe, &qde);
+        let (qe, qde, te) = match (&self.predictor, self.delay) {
+            (Some(p), true) => {
+                let (a, b) = p(&qe, &qde, &mem.pending, self.period);
+                (a, b, t + self.period)
+            }
+            _ => (qe, qde, t),
+        };
+        let u = self.inner.control(te, &qe, &qde);
         if self.delay {
             mem.applied = mem.pending;
             mem.pending = u;
@@ -300,7 +372,9 @@ where
 {
     fn control(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
         let mut mem = match self.memory.get() {
-            Some(m) if t >= m.last => m,
+            // A time a hair before the last one (the integrators' step times and their stages'
+            // `t + h` can differ in the last bits) continues the run.
+            Some(m) if t >= m.last - 1e-9 * self.period => m,
             _ => {
                 self.inner.reset();
                 let mut m = LoopMemory {

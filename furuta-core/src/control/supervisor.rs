@@ -221,8 +221,11 @@ where
 {
     fn control(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
         let sampled = self.period.is_finite() && self.period > 0.0;
+        // A time a hair before the last one (an integrator's step time and its last stage's
+        // `t + h` can differ in the last bits) continues the run.
+        let slack = if sampled { 1e-9 * self.period } else { 0.0 };
         let mut mem = match self.memory.get() {
-            Some(m) if t >= m.last => m,
+            Some(m) if t >= m.last - slack => m,
             _ => {
                 self.swing_up.reset();
                 self.lqr.reset();
