@@ -19,6 +19,17 @@ use furuta::state::State;
 use furuta::Model;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    if std::env::args().nth(1).as_deref() == Some("conventional") {
+        let m = furuta::models::Conventional::new();
+        let u = furuta::control::default_torque_limit(&m)?;
+        for rate in [1000.0, 500.0] {
+            println!(
+                "conventional at {rate} Hz: {:?}",
+                digital_run(&m, u, rate, Sensing::Exact, 20.0)
+            );
+        }
+        return Ok(());
+    }
     let args: Vec<f64> = std::env::args()
         .skip(1)
         .map(|a| a.parse().expect("numbers"))
@@ -123,4 +134,59 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         worst_late.get()
     );
     Ok(())
+}
+
+/// The digital swing-up of `digital_swing_up` on any model with two S¹ links (the pendulum the
+/// second, upright at `q2 = e2`), from 0.05 rad off hanging: the time from which the tilt stayed
+/// within 0.01 rad and the switches.
+#[allow(dead_code)]
+pub fn digital_run<M>(
+    m: &M,
+    u_max: f64,
+    rate: f64,
+    sensing: Sensing,
+    t_end: f64,
+) -> (Option<f64>, usize)
+where
+    M: Model<4, 1, Scalar = f64> + Send + Sync + 'static,
+{
+    let design = furuta::control::DigitalDesign {
+        u_max: SVector::<f64, 1>::new(u_max),
+        period: 1.0 / rate,
+        delay: false,
+        sensing,
+        q: None,
+        r: None,
+    };
+    let (c, region) = furuta::control::digital_swing_up(m, &design).unwrap();
+    println!("catch region {region:?}");
+    let a: f64 = 0.05;
+    let s0 = State::new(
+        M::MANIFOLDS,
+        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
+        Vector4::zeros(),
+    )
+    .unwrap();
+    let from = Cell::new(None::<f64>);
+    let h = 0.25 / rate;
+    Rk4::new(h)
+        .integrate_steps(
+            m,
+            &s0,
+            0.0,
+            (t_end / h).round() as usize,
+            c.law(),
+            |t, s| {
+                let q = s.q();
+                if q[2].atan2(q[3]).abs() <= 0.01 {
+                    if from.get().is_none() {
+                        from.set(Some(t));
+                    }
+                } else {
+                    from.set(None);
+                }
+            },
+        )
+        .unwrap();
+    (from.get(), c.inner.switches())
 }

@@ -41,7 +41,11 @@ pub trait Visitor {
         model: M,
     ) -> Self::Output
     where
-        M: furuta_core::Model<NQ, NU, Scalar = f64> + furuta_core::WithScalar<NQ, NU> + Send + Sync;
+        M: furuta_core::Model<NQ, NU, Scalar = f64>
+            + furuta_core::WithScalar<NQ, NU>
+            + Send
+            + Sync
+            + 'static;
 }
 
 macro_rules! models {

@@ -357,7 +357,7 @@ pub trait Visitor {
     /// Called with the model at the file's default parameters.
     fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Self::Output
     where
-        M: Model<NQ, NU, Scalar = f64> + Send + Sync;
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static;
 }
 
 /// The most links and inputs [`visit`] dispatches over.

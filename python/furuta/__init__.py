@@ -14,9 +14,9 @@ A 2-D argument is a batch (one state a row), evaluated in Rust without the GIL a
 when it is large. Bad input raises ``ValueError`` with the command line's messages.
 """
 
-from ._furuta import IntegrationError, Lqr, Model, models
+from ._furuta import IntegrationError, Lqr, Model, SwingUp, models
 
-__all__ = ["IntegrationError", "Lqr", "Model", "models"]
+__all__ = ["IntegrationError", "Lqr", "Model", "SwingUp", "models"]
 
 
 def _restore(name, params):

@@ -52,7 +52,30 @@ class Lqr:
     def __call__(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
         """`u` for one state (`(nu,)`) or a batch (`(rows, nu)`)."""
 
-Controller = Union[Lqr, Callable[[float, FloatArray, FloatArray], ArrayLike]]
+class SwingUp:
+    """furuta's digital swing-up controller (`Model.swing_up`): one call per sample."""
+
+    @property
+    def catch_level(self) -> float: ...
+    @property
+    def unsaturated_level(self) -> float: ...
+    @property
+    def feasible(self) -> bool: ...
+    @property
+    def energy_shortfall(self) -> float: ...
+    @property
+    def rate(self) -> float: ...
+    @property
+    def u_max(self) -> float: ...
+    @property
+    def mode(self) -> str: ...
+    @property
+    def switches(self) -> int: ...
+    def reset(self) -> None: ...
+    def __call__(self, q: ArrayLike, qdot: Optional[ArrayLike] = None) -> FloatArray:
+        """The input to hold until the next sample."""
+
+Controller = Union[Lqr, SwingUp, Callable[[float, FloatArray, FloatArray], ArrayLike]]
 
 class Model:
     """A shipped model with its parameter values; pickles by name and parameters."""
@@ -97,6 +120,13 @@ class Model:
         R: Optional[ArrayLike] = None,
         at: Union[str, ArrayLike, None] = None,
     ) -> Lqr: ...
+    def swing_up(
+        self,
+        u_max: float,
+        rate: float,
+        delay: bool = False,
+        encoder_counts: Optional[int] = None,
+    ) -> SwingUp: ...
     def simulate(
         self,
         q0: ArrayLike,

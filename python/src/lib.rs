@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod analysis;
+mod control;
 mod input;
 mod rows;
 mod simulate;
@@ -141,7 +142,7 @@ impl<V: Visitor> Visitor for WithParameters<'_, V> {
         mut model: M,
     ) -> V::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64> + furuta::WithScalar<NQ, NU> + Send + Sync,
+        M: furuta::Model<NQ, NU, Scalar = f64> + furuta::WithScalar<NQ, NU> + Send + Sync + 'static,
     {
         for (i, v) in self.values.iter().enumerate() {
             model.set_parameter(i, *v);
@@ -627,6 +628,24 @@ impl Model {
         guarded(|| analysis::Lqr::design(self, py, Q, R, at))
     }
 
+    /// furuta's digital swing-up controller for this model: the energy swing-up limited to
+    /// `u_max` (in the input's units: V for a motor voltage, N m for a torque), the discrete LQR
+    /// of the upright equilibrium at `rate` Hz, its catch region (checked on the nonlinear
+    /// sampled loop) and the supervisor between them, with a one-sample `delay` and
+    /// `encoder_counts` if asked. Returns a `SwingUp`: call it as `c(q, qdot)` once per sample
+    /// (from a loop driving any plant), or pass it to `simulate(controller=c)`. Raises
+    /// `ValueError` for a limit or rate that is not positive, fewer than 4 counts.
+    #[pyo3(signature = (u_max, rate, delay=false, encoder_counts=None))]
+    fn swing_up(
+        &self,
+        u_max: f64,
+        rate: f64,
+        delay: bool,
+        encoder_counts: Option<u32>,
+    ) -> PyResult<control::SwingUp> {
+        guarded(|| control::SwingUp::design(self, u_max, rate, delay, encoder_counts))
+    }
+
     /// Integrates from `(q0, qdot0)` with `integrator` (`"lgvi"`, `"rk4"` or `"dopri"`) for
     /// `steps` steps of `dt` or until `t_end`; `u` a constant input (default zero) or
     /// `controller` a feedback law (an `Lqr`, or a callable `f(t, q, qdot) -> u`, slower: it
@@ -721,6 +740,7 @@ fn _furuta(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_class::<Model>()?;
     m.add_class::<analysis::Lqr>()?;
+    m.add_class::<control::SwingUp>()?;
     m.add("IntegrationError", m.py().get_type::<IntegrationError>())?;
     Ok(())
 }

@@ -28,6 +28,8 @@ enum Control {
     Lqr(LqrSpec),
     /// The Python callable of [`Args`].
     Python,
+    /// furuta's digital swing-up (`Model.swing_up`), natively.
+    SwingUp(crate::control::SwingUpSpec),
 }
 
 /// The checked arguments of a run.
@@ -141,12 +143,22 @@ impl<'py> Args<'py> {
                         )));
                     }
                     Control::Lqr(spec)
+                } else if let Ok(sw) = c.cast::<crate::control::SwingUp>() {
+                    let spec = sw.get().spec.clone();
+                    if spec.model != layout.name {
+                        return Err(value_error(format!(
+                            "the controller was designed for {}, not {}",
+                            spec.model, layout.name
+                        )));
+                    }
+                    Control::SwingUp(spec)
                 } else if c.is_callable() {
                     callable = Some(c.clone());
                     Control::Python
                 } else {
                     return Err(value_error(
-                        "controller must be an Lqr (Model.lqr()) or a callable f(t, q, qdot) -> u",
+                        "controller must be an Lqr (Model.lqr()), a SwingUp (Model.swing_up()) or a \
+                         callable f(t, q, qdot) -> u",
                     ));
                 }
             }
@@ -223,7 +235,7 @@ impl Visitor for Sim<'_, '_> {
         model: M,
     ) -> Self::Output
     where
-        M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
+        M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let args = self.args;
         let (s0, notes): (State<NQ>, _) =
@@ -249,6 +261,10 @@ impl Visitor for Sim<'_, '_> {
                 let lqr: LocalLqr<NQ, NU> = spec.build(&model)?;
                 let run = integrate(args, &model, &s0, lqr.law(), &mut observe);
                 (run, lqr.left_region().map(|e| e.to_string()))
+            }
+            Control::SwingUp(spec) => {
+                let c = spec.build(&model)?;
+                (integrate(args, &model, &s0, c.law(), &mut observe), None)
             }
             Control::Python => {
                 let (py, f) = self

@@ -268,6 +268,7 @@ fn constants(f: &Fallback) -> TokenStream {
         pub const MASSES: &'static [&'static str] = &[];
         pub const TORQUES: &'static [&'static str] = &[];
         pub const TORQUE_DOCS: &'static [&'static str] = &[];
+        pub const INPUT_UNITS: &'static [&'static str] = &[];
         pub const TORQUE_LINKS: &'static [usize] = &[];
         pub const PARAMETERS: &'static [#krate::ParameterInfo] = &[];
         pub const DERIVED_TEXT: &'static str = "";

@@ -359,6 +359,11 @@ fn constants(
         .iter()
         .map(|t| t.link)
         .chain(m.motors.iter().map(|t| t.link));
+    let input_units = m
+        .torques
+        .iter()
+        .map(|_| "N m")
+        .chain(m.motors.iter().map(|_| "V"));
     let mass_names = m.masses.iter().map(|a| a.name.to_string());
     let manifold_str = manifold_name(mech);
     // The first paragraph of the doc comment, which may wrap over several lines, as one line.
@@ -398,6 +403,8 @@ fn constants(
             pub const TORQUES: &'static [&'static str] = &[#(#torque_names),*];
             /// Doc comment of each input, in the order of `TORQUES` (empty when it has none).
             pub const TORQUE_DOCS: &'static [&'static str] = &[#(#torque_docs),*];
+            /// The unit of each input, in the order of `TORQUES`: `N m` for a torque, `V` for a motor's voltage.
+            pub const INPUT_UNITS: &'static [&'static str] = &[#(#input_units),*];
             /// Index of the link each input (torque or motor) acts on.
             pub const TORQUE_LINKS: &'static [usize] = &[#(#torque_links),*];
             /// The parameters, in declaration order.
@@ -590,6 +597,7 @@ fn model_impl(sh: &Common) -> TokenStream {
             const DOF: usize = #dof;
             const PARAMETERS: &'static [#krate::ParameterInfo] = Self::PARAMETERS;
             const TORQUES: &'static [&'static str] = Self::TORQUES;
+            const INPUT_UNITS: &'static [&'static str] = Self::INPUT_UNITS;
             const MASSES: &'static [&'static str] = Self::MASSES;
             const DERIVED_TEXT: &'static str = Self::DERIVED_TEXT;
             const DERIVED_LATEX: &'static str = Self::DERIVED_LATEX;

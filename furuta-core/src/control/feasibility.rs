@@ -155,6 +155,33 @@ where
     Ok(Some(hi))
 }
 
+/// The hanging equilibrium of `model` with every S¹ link turned by `angle` [rad], at rest: the
+/// start of a swing-up (exactly at rest hanging, no energy law has a lever).
+///
+/// # Errors
+/// [`ControlError::Analysis`] when there is no hanging equilibrium.
+pub fn tilted_hanging<M, const NQ: usize, const NU: usize>(
+    model: &M,
+    angle: f64,
+) -> Result<State<NQ>, ControlError>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    let eq = crate::analysis::Equilibrium::hanging(model).map_err(ControlError::Analysis)?;
+    let mut q = eq.q;
+    let (c, s) = (angle.cos(), angle.sin());
+    for (_, o, m) in crate::state::offsets(M::MANIFOLDS) {
+        if m == crate::model::Manifold::S1 {
+            let (x, y) = (q[o], q[o + 1]);
+            q[o] = c * x - s * y;
+            q[o + 1] = s * x + c * y;
+        }
+    }
+    State::new_projected(M::MANIFOLDS, q, SVector::zeros()).map_err(|_| ControlError::NonFinite {
+        what: "the hanging configuration",
+    })
+}
+
 /// The period of the slowest oscillation of the hanging equilibrium (2π over the
 /// smallest nonzero natural frequency of its linearization; 1 s when there is none).
 fn hanging_period<M, const NQ: usize, const NU: usize>(model: &M) -> f64

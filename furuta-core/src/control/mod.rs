@@ -19,11 +19,14 @@
 //!   nonlinear sampled loop decreases it.
 //! - [`feasibility`] / [`smallest_limit`]: whether the energy swing-up can reach the upright
 //!   energy at a limit, and the smallest limit that can.
+//! - [`digital_swing_up`]: all of it for a model in one call: swing-up, discrete LQR, catch
+//!   region, supervisor, sampled loop.
 //! - [`Supervisor`]: swing-up until the state enters the LQR's catch region, then the LQR, with
 //!   hysteresis, input limits and a zero-order hold.
 
 mod catch;
 mod controller;
+mod digital;
 mod discrete;
 mod feasibility;
 mod local_lqr;
@@ -34,8 +37,9 @@ mod swing_up;
 
 pub use catch::{catch_region, CatchRegion, CATCH_POINTS};
 pub use controller::{saturate, Controller, Saturated, ZeroOrderHold};
+pub use digital::{digital_swing_up, DigitalDesign, DigitalSwingUp, RELEASE_FACTOR};
 pub use discrete::{dare, discretize, dlqr};
-pub use feasibility::{feasibility, smallest_limit, Feasibility};
+pub use feasibility::{feasibility, smallest_limit, tilted_hanging, Feasibility};
 pub use local_lqr::LocalLqr;
 pub use riccati::{care, lqr, ControlError, Lqr, RESIDUAL_TOL};
 pub use sampled::{

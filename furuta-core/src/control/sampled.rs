@@ -46,6 +46,13 @@ pub enum Sensing {
         /// Cut-off [rad/s] of the first-order filter of the differenced angles.
         cutoff: f64,
     },
+    /// The configuration given is already a measurement (from encoders outside furuta, e.g. a
+    /// rig's): it is used as it is, and the velocities are estimated from it
+    /// ([`FilteredDifference`]); the velocity given is ignored.
+    Measured {
+        /// Cut-off [rad/s] of the first-order filter of the differenced angles.
+        cutoff: f64,
+    },
 }
 
 /// The default cut-off of the velocity filter, as a fraction of the sample rate in rad/s: a
@@ -346,6 +353,10 @@ where
                 let r = encoder_reading(self.manifolds, q, counts);
                 let v = mem.filter.update(self.manifolds, &r, self.period, cutoff);
                 (r, v)
+            }
+            Sensing::Measured { cutoff } => {
+                let v = mem.filter.update(self.manifolds, q, self.period, cutoff);
+                (*q, v)
             }
         };
         mem.estimate = (qe, qde);

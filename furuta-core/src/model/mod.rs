@@ -200,6 +200,9 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
     const PARAMETERS: &'static [ParameterInfo];
     /// Input names in input order: the torques, then the motors' voltages.
     const TORQUES: &'static [&'static str];
+    /// The unit of each input, in the order of [`TORQUES`](Model::TORQUES): `"N m"` for a
+    /// torque, `"V"` for a motor's voltage (empty when not known, e.g. an interpreted model).
+    const INPUT_UNITS: &'static [&'static str] = &[];
     /// Point-mass names in declaration order (the order of [`mass_positions`](Model::mass_positions)).
     const MASSES: &'static [&'static str];
     /// Derived forms as text.

@@ -2,7 +2,10 @@
 //! of `--q`/`--r`, the torque limit of `--u-max`, and the controllers built from them.
 
 use furuta::analysis::Equilibrium;
-use furuta::control::{default_input_limit, ControlError, EnergySwingUp, LocalLqr, Supervisor};
+use furuta::control::{
+    default_input_limit, digital_swing_up, feasibility, smallest_limit, tilted_hanging,
+    CatchRegion, ControlError, DigitalDesign, DigitalSwingUp, LocalLqr, Sensing,
+};
 use furuta::nalgebra::{DMatrix, SVector};
 use furuta::Model;
 
@@ -227,28 +230,74 @@ pub fn limit_text<const NU: usize>(u: &SVector<f64, NU>, default: bool) -> Strin
     )
 }
 
-/// The swing-up supervisor of `model`: energy swing-up to the inverted equilibrium, the LQR
-/// there (with every actuated S¹ link that the model is symmetric in left free), both limited
-/// to `u_max`.
+/// The swing-up controller of `model`: [`digital_swing_up`] at the sample period `period` with
+/// exact states, the LQR weighted by `weights`, both laws limited to `u_max`; with its catch
+/// region.
 pub fn swing_up<M, const NQ: usize, const NU: usize>(
     model: &M,
     name: &str,
     weights: &Weights,
     u_max: SVector<f64, NU>,
-) -> Result<Supervisor<EnergySwingUp<M, NQ, NU>, NQ, NU>, Failure>
+    period: f64,
+) -> Result<(DigitalSwingUp<M, NQ, NU>, CatchRegion), Failure>
+where
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+{
+    let at = At::Inverted;
+    // The weights are checked against the continuous design's coordinates first (the same x).
+    let (_, lqr) = design(model, name, &at, weights)?;
+    let (q, r) = weights.matrices(&lqr.coords(), NU, name)?;
+    let spec = DigitalDesign {
+        u_max,
+        period,
+        delay: false,
+        sensing: Sensing::Exact,
+        q: Some(q),
+        r: Some(r),
+    };
+    digital_swing_up(model, &spec).map_err(|e| design_failure(name, &at, &e))
+}
+
+/// What the swing-up can reach at the limit `u_max`: a line for the summary, and whether the
+/// upright energy is out of reach ([`feasibility`] from 0.05 rad off hanging; the smallest limit
+/// by bisection up to four times the limit).
+pub fn feasibility_text<M, const NQ: usize, const NU: usize>(
+    model: &M,
+    u_max: &SVector<f64, NU>,
+) -> Option<(String, bool)>
 where
     M: Model<NQ, NU, Scalar = f64>,
 {
-    let at = At::Inverted;
-    let (eq, mut lqr) = design(model, name, &at, weights)?;
-    for link in 0..M::MANIFOLDS.len() {
-        if let Ok(free) = lqr.clone().with_free_link(model, link) {
-            lqr = free;
-        }
-    }
-    let swing =
-        EnergySwingUp::new(model, &eq.q, u_max).map_err(|e| design_failure(name, &at, &e))?;
-    Ok(Supervisor::new(swing, lqr, u_max, SAMPLE_PERIOD))
+    let up = Equilibrium::inverted(model).ok()?;
+    let s0 = tilted_hanging(model, 0.05).ok()?;
+    let f = feasibility(model, &up.q, &s0, *u_max).ok()?;
+    let scale = u_max.amax();
+    let direction = u_max / scale;
+    let smallest = smallest_limit(model, &up.q, &s0, direction, (0.0, 4.0 * scale))
+        .ok()
+        .flatten();
+    let least = match smallest {
+        Some(s) => format!("the smallest limit that reaches it is {:.3}", s),
+        None => format!("no limit up to {:.3} reaches it", 4.0 * scale),
+    };
+    Some(match f.reached_at {
+        Some(t) => (
+            format!(
+                "swing-up feasibility: bang-bang pumping at the limit reaches the upright energy \
+                 after {t:.3} s; {least}"
+            ),
+            false,
+        ),
+        None => (
+            format!(
+                "swing-up feasibility: at this limit the energy cannot reach upright: bang-bang \
+                 pumping peaks {:.4e} J below it (friction and back-EMF balance the pumping); \
+                 {least}",
+                f.shortfall()
+            ),
+            true,
+        ),
+    })
 }
 
 /// `[a, b]` of a gain row.

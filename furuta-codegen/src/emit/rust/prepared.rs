@@ -78,6 +78,7 @@ fn model_impl(ctx: &EmitCtx, t: &Target, prepared: &Ident) -> TokenStream {
             const DOF: usize = <#name<Scalar> as #m>::DOF;
             const PARAMETERS: &'static [#krate::ParameterInfo] = <#name<Scalar> as #m>::PARAMETERS;
             const TORQUES: &'static [&'static str] = <#name<Scalar> as #m>::TORQUES;
+            const INPUT_UNITS: &'static [&'static str] = <#name<Scalar> as #m>::INPUT_UNITS;
             const MASSES: &'static [&'static str] = <#name<Scalar> as #m>::MASSES;
             const DERIVED_TEXT: &'static str = <#name<Scalar> as #m>::DERIVED_TEXT;
             const DERIVED_LATEX: &'static str = <#name<Scalar> as #m>::DERIVED_LATEX;

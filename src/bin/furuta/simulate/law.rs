@@ -1,7 +1,7 @@
 //! The input law of a run: constant inputs, or a controller (`--controller`) with the lines that
 //! describe it before and after the run.
 
-use furuta::control::{Controller, EnergySwingUp, LocalLqr, Saturated, Supervisor};
+use furuta::control::{CatchRegion, Controller, DigitalSwingUp, LocalLqr, Saturated};
 use furuta::nalgebra::SVector;
 use furuta::Model;
 
@@ -15,13 +15,13 @@ pub enum Law<M, const NQ: usize, const NU: usize> {
     Constant(SVector<f64, NU>),
     /// A saturated LQR.
     Lqr(Box<Saturated<LocalLqr<NQ, NU>, NU>>),
-    /// The swing-up supervisor.
-    SwingUp(Box<Supervisor<EnergySwingUp<M, NQ, NU>, NQ, NU>>),
+    /// The swing-up supervisor, sampled.
+    SwingUp(Box<DigitalSwingUp<M, NQ, NU>>),
 }
 
 impl<M, const NQ: usize, const NU: usize> Law<M, NQ, NU>
 where
-    M: Model<NQ, NU, Scalar = f64>,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
 {
     /// The law for `model` (called `name`): the constant input `u` without a controller, else the
     /// controller designed with `weights` and limited to `u_max` (the model's default when not
@@ -51,16 +51,22 @@ where
                 (Law::Lqr(Box::new(Saturated::new(lqr, u_max))), Some(text))
             }
             ControllerKind::SwingUp => {
-                let sup = control::swing_up(model, name, weights, u_max)?;
-                let text = format!(
-                    "controller: swing-up (energy, Åström–Furuta) then lqr at the \
-                     inverted equilibrium, K = {}, catch at x'Sx <= {:.4e}, release above \
-                     {:.4e}, sampled every {} s; torque limit {limit}",
-                    control::row_text(sup.lqr.gain()),
-                    sup.catch * sup.unsaturated_level(),
-                    sup.release * sup.unsaturated_level(),
-                    control::SAMPLE_PERIOD
+                let (sup, region) =
+                    control::swing_up(model, name, weights, u_max, control::SAMPLE_PERIOD)?;
+                let mut text = format!(
+                    "controller: swing-up (energy, Åström–Furuta) then the discrete lqr at the \
+                     inverted equilibrium, K = {}, sampled every {} s; {}; torque limit {limit}",
+                    control::row_text(sup.inner.lqr.gain()),
+                    control::SAMPLE_PERIOD,
+                    catch_text(&region),
                 );
+                if let Some((line, impossible)) = control::feasibility_text(model, &u_max) {
+                    text.push('\n');
+                    if impossible {
+                        text.push_str("warning: ");
+                    }
+                    text.push_str(&line);
+                }
                 (Law::SwingUp(Box::new(sup)), Some(text))
             }
         })
@@ -80,14 +86,14 @@ where
     pub fn outcome(&self, largest_input: f64) -> String {
         let mut text = format!("largest |u| applied: {largest_input:.6} (N·m or V)");
         match self {
-            Law::SwingUp(sup) => text.push_str(&match sup.balancing_since() {
+            Law::SwingUp(sup) => text.push_str(&match sup.inner.balancing_since() {
                 Some(t) => format!(
                     "\nbalancing since t = {t:.3} s ({} mode switches)",
-                    sup.switches()
+                    sup.inner.switches()
                 ),
                 None => format!(
                     "\nnot balancing at the end ({} mode switches)",
-                    sup.switches()
+                    sup.inner.switches()
                 ),
             }),
             Law::Lqr(c) => {
@@ -107,4 +113,19 @@ where
             _ => None,
         }
     }
+}
+
+/// How the catch region was obtained, for the description of a swing-up.
+pub fn catch_text(region: &CatchRegion) -> String {
+    format!(
+        "catch at x'Sx <= {:.4e} (the largest level <= c* = {:.4e}, on which |Kx| <= the limit, \
+         shrunk {} times by 0.8 until one sample of the nonlinear model decreases x'Sx at all {} \
+         checked points of the level set; worst ratio {:.6}), release above {} times that",
+        region.level,
+        region.unsaturated,
+        region.shrinks,
+        region.points,
+        region.worst_ratio,
+        furuta::control::RELEASE_FACTOR
+    )
 }

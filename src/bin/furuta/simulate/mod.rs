@@ -50,7 +50,7 @@ impl furuta::interpreted::Visitor for Interpreted {
 
     fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.0.run_model(self.1, model)
     }
@@ -185,7 +185,7 @@ impl Visitor for Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.run_model(name, base)
     }
@@ -199,7 +199,7 @@ impl Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let mut model = base;
         let mut notes = Vec::new();

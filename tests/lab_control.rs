@@ -1,0 +1,195 @@
+//! The lab rig (a DC motor driven by a voltage, back-EMF, friction) swung up and balanced by the
+//! digital controller of `furuta::control::digital_swing_up`: 500 Hz zero-order hold,
+//! 2048-count encoders and estimated velocities, on furuta's own simulation. The MuJoCo plant's
+//! version of the same runs is `python/tests/test_lab_control.py`.
+
+use std::cell::Cell;
+
+use furuta::control::{
+    catch_region, digital_swing_up, feasibility, smallest_limit, tilted_hanging, Controller,
+    DigitalDesign, LocalLqr, Mode, Sensing, CUTOFF_FRACTION,
+};
+use furuta::integrate::{FixedStep, Rk4};
+use furuta::models::Lab;
+use furuta::nalgebra::{DMatrix, SVector, Vector1, Vector4};
+use furuta::state::State;
+use furuta::Model;
+
+const RATE: f64 = 500.0;
+const COUNTS: u32 = 2048;
+
+fn light() -> Lab {
+    Lab {
+        b1: 2.7e-4,
+        b2: 5e-5,
+        ..Lab::new()
+    }
+}
+
+fn design(u_max: f64, delay: bool) -> DigitalDesign<1> {
+    let period = 1.0 / RATE;
+    DigitalDesign {
+        u_max: Vector1::new(u_max),
+        period,
+        delay,
+        sensing: Sensing::Encoders {
+            counts: COUNTS,
+            cutoff: CUTOFF_FRACTION * std::f64::consts::PI / period,
+        },
+        q: None,
+        r: None,
+    }
+}
+
+/// The pendulum's tilt from upright [rad] (`q2 = e2` is upright).
+fn tilt(q: &SVector<f64, 4>) -> f64 {
+    q[2].atan2(q[3]).abs()
+}
+
+/// From 0.05 rad off hanging at rest, `t_end` seconds: the time from which `|tilt| ≤ 0.01` held
+/// to the end, the switches, the largest input applied.
+fn swing(m: &Lab, u_max: f64, delay: bool, t_end: f64) -> (Option<f64>, usize, f64) {
+    let (c, _) = digital_swing_up(m, &design(u_max, delay)).unwrap();
+    let a: f64 = 0.05;
+    let s0 = State::for_model(
+        m,
+        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
+        Vector4::zeros(),
+    )
+    .unwrap();
+    let from = Cell::new(None::<f64>);
+    let largest = Cell::new(0.0f64);
+    let law = |t: f64, q: &SVector<f64, 4>, qd: &SVector<f64, 4>| {
+        let u = c.control(t, q, qd);
+        largest.set(largest.get().max(u[0].abs()));
+        u
+    };
+    let h = 0.25 / RATE;
+    Rk4::new(h)
+        .integrate_steps(m, &s0, 0.0, (t_end / h).round() as usize, law, |t, s| {
+            if tilt(s.q()) <= 0.01 {
+                if from.get().is_none() {
+                    from.set(Some(t));
+                }
+            } else {
+                from.set(None);
+            }
+        })
+        .unwrap();
+    assert_eq!(c.inner.mode(), Mode::Balance);
+    (from.get(), c.inner.switches(), largest.get())
+}
+
+#[test]
+fn light_damping_at_10_volts_is_balanced_within_6_s_and_held() {
+    let (from, switches, largest) = swing(&light(), 10.0, false, 20.0);
+    let from = from.expect("balanced at the end");
+    eprintln!("light damping, 10 V: balanced from {from:.3} s, {switches} switches");
+    assert!(from <= 6.0, "{from}");
+    assert!(switches <= 3, "{switches}");
+    assert!(largest <= 10.0 && largest > 9.0, "{largest}");
+}
+
+#[test]
+fn a_one_sample_delay_is_compensated() {
+    let (from, switches, _) = swing(&light(), 10.0, true, 20.0);
+    let from = from.expect("balanced at the end");
+    eprintln!("light damping, 10 V, delay: balanced from {from:.3} s, {switches} switches");
+    assert!(from <= 6.0 && switches <= 3, "{from} {switches}");
+}
+
+#[test]
+fn default_damping_at_18_volts_is_balanced_within_10_s() {
+    let (from, switches, _) = swing(&Lab::new(), 18.0, false, 20.0);
+    let from = from.expect("balanced at the end");
+    eprintln!("default damping, 18 V: balanced from {from:.3} s, {switches} switches");
+    assert!(from <= 10.0 && switches <= 3, "{from} {switches}");
+}
+
+/// The issue's MuJoCo measurement: on the default damping, bang–bang pumping along
+/// `sign(ω₂ cos θ₂)` peaks 3.2·10⁻³ J below the upright energy at 10 V and above it at 18 V.
+#[test]
+fn feasibility_matches_the_measured_shortfall() {
+    let m = Lab::new();
+    let up = furuta::analysis::Equilibrium::inverted(&m).unwrap();
+    let s0 = tilted_hanging(&m, 0.05).unwrap();
+    let at10 = feasibility(&m, &up.q, &s0, Vector1::new(10.0)).unwrap();
+    assert!(!at10.reachable());
+    assert!(
+        (at10.shortfall() - 3.2e-3).abs() < 0.2e-3,
+        "{}",
+        at10.shortfall()
+    );
+    assert!(feasibility(&m, &up.q, &s0, Vector1::new(18.0))
+        .unwrap()
+        .reachable());
+    let smallest = smallest_limit(&m, &up.q, &s0, Vector1::new(1.0), (0.0, 40.0))
+        .unwrap()
+        .unwrap();
+    assert!(smallest > 10.0 && smallest < 18.0, "{smallest}");
+    // The light damping needs far less (the issue: 6 V is enough).
+    let l = light();
+    let up = furuta::analysis::Equilibrium::inverted(&l).unwrap();
+    let smallest_light = smallest_limit(&l, &up.q, &s0, Vector1::new(1.0), (0.0, 40.0))
+        .unwrap()
+        .unwrap();
+    assert!(smallest_light < 6.0, "{smallest_light}");
+}
+
+/// Inside the catch region the saturated sampled LQR brings the state to upright: 200 points
+/// drawn inside the level set (not only on it, as the region's own check), each run 3 s.
+#[test]
+fn the_catch_region_is_caught() {
+    let m = light();
+    let period = 1.0 / RATE;
+    let up = furuta::analysis::Equilibrium::inverted(&m).unwrap();
+    let lin = up.linearize(&m).unwrap();
+    let lqr = LocalLqr::from_linearization_sampled(
+        <Lab as Model<4, 1>>::MANIFOLDS,
+        &lin,
+        &DMatrix::identity(4, 4),
+        &DMatrix::identity(1, 1),
+        period,
+    )
+    .unwrap();
+    let u_max = Vector1::new(10.0);
+    let region = catch_region(&m, &lqr, &u_max, period);
+    assert!(region.level > 0.0 && region.level <= region.unsaturated);
+    let chol = lqr.lqr().s.clone().cholesky().unwrap();
+    let lt = chol.l().transpose();
+    let mut seed = 17u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..200 {
+        let z = furuta::nalgebra::DVector::from_fn(4, |_, _| uniform() - 0.5);
+        let r = uniform().powf(0.25);
+        let x = lt
+            .clone()
+            .solve_upper_triangular(&(z.normalize() * r))
+            .unwrap()
+            * region.level.sqrt();
+        let (q, qd) = lqr.from_local(&x).unwrap();
+        let s0 = State::new_projected(<Lab as Model<4, 1>>::MANIFOLDS, q, qd).unwrap();
+        let held = furuta::control::ZeroOrderHold::new(
+            furuta::control::Saturated::new(lqr.clone(), u_max),
+            period,
+        );
+        let run = Rk4::new(period / 4.0)
+            .integrate_steps(&m, &s0, 0.0, 6000, held.law(), |_, _| {})
+            .unwrap();
+        assert!(tilt(run.state.q()) < 1e-3, "{x}");
+    }
+}
+
+#[test]
+fn bad_designs_are_refused() {
+    let m = light();
+    let mut d = design(10.0, false);
+    d.period = 0.0;
+    assert!(digital_swing_up(&m, &d).is_err());
+    assert!(digital_swing_up(&m, &design(-1.0, false)).is_err());
+}
