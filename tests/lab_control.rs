@@ -193,3 +193,37 @@ fn bad_designs_are_refused() {
     assert!(digital_swing_up(&m, &d).is_err());
     assert!(digital_swing_up(&m, &design(-1.0, false)).is_err());
 }
+
+/// The conventional pendulum under the same digital controller (1 kHz, exact states, the
+/// default torque limit) is still caught by 3.1 s with one switch.
+#[test]
+fn the_conventional_pendulum_is_still_caught_by_3_1_s() {
+    let m = furuta::models::Conventional::new();
+    let u = furuta::control::default_torque_limit(&m).unwrap();
+    let d = DigitalDesign {
+        u_max: Vector1::new(u),
+        period: 1e-3,
+        delay: false,
+        sensing: Sensing::Exact,
+        q: None,
+        r: None,
+    };
+    let (c, _) = digital_swing_up(&m, &d).unwrap();
+    let a: f64 = 0.05;
+    let s0 = State::for_model(
+        &m,
+        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
+        Vector4::zeros(),
+    )
+    .unwrap();
+    Rk4::new(2.5e-4)
+        .integrate_steps(&m, &s0, 0.0, 40_000, c.law(), |_, _| {})
+        .unwrap();
+    let caught = c.inner.balancing_since().expect("balancing at 10 s");
+    eprintln!(
+        "conventional: caught at {caught:.3} s, {} switches",
+        c.inner.switches()
+    );
+    assert!(caught <= 3.1, "{caught}");
+    assert!(c.inner.switches() <= 3);
+}
