@@ -30,7 +30,7 @@ pub struct Entry {
 
 /// Something to do with a model chosen by name at run time, monomorphised per model (no dynamic
 /// dispatch on the hot path). Models are plain parameter structs, so they are `Send + Sync` and a
-/// visitor may share one across threads.
+/// visitor may share one across threads, and own their data (`'static`), so a visitor may box one.
 pub trait Visitor {
     /// What the visit returns.
     type Output;

@@ -9,8 +9,8 @@ use furuta::control::{
 use furuta::nalgebra::{DMatrix, SVector};
 use furuta::Model;
 
-use super::flags::numbers;
 use super::state;
+use super::values::numbers;
 use super::Failure;
 
 /// Sample period of the swing-up supervisor (a 1 kHz digital controller).

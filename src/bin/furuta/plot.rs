@@ -344,6 +344,8 @@ const COLORS: [RGBColor; 8] = [
 /// What drawing on a backend `DB` returns.
 pub type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
+/// Draws the plot of `data.kind` on `root`: the panels of that kind, each with its axes
+/// labelled when `labels` (a font was found).
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     data: &PlotData,
@@ -356,99 +358,103 @@ fn draw<DB: DrawingBackend>(
     if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
         t1 = t0 + 1.0;
     }
-    let time = |k: usize| s.t[k];
-    let nq = s.nq;
-    let energy: Vec<Series> = vec![(
-        "E - E(0)".to_string(),
-        (0..s.t.len())
-            .map(|k| (time(k), s.energy_error[k]))
-            .collect(),
-    )];
-    let (_, height) = root.dim_in_pixel();
+    let energy: Vec<Series> = vec![("E - E(0)".to_string(), zip_t(&s.t, &s.energy_error))];
     match data.kind {
-        PlotKind::Ambient => {
-            let (upper, lower) = root.split_vertically(height * 3 / 5);
-            let series: Vec<Series> = data
-                .names
-                .iter()
-                .enumerate()
-                .map(|(j, name)| {
-                    let points = (0..s.t.len()).map(|k| (time(k), s.q[k * nq + j])).collect();
-                    (name.clone(), points)
-                })
-                .collect();
-            let caption = format!("{}: link directions (ambient components)", data.title);
-            let axes = Axes::new(&caption, "t [s]", "component of q [1]", labels);
-            panel(&upper, &axes, Some((t0, t1, -1.1, 1.1)), &series, false)?;
-            let axes = Axes::new("energy error", "t [s]", "E(t) - E(0) [J]", labels);
-            panel(
-                &lower,
-                &axes,
-                Some((t0, t1, f64::NAN, f64::NAN)),
-                &energy,
-                true,
-            )?;
-        }
-        PlotKind::Joints => {
-            let joints = joints(data.links, data.hanging, s);
-            let areas = root.split_evenly((3, 1));
-            let angles: Vec<Series> = joints
-                .iter()
-                .map(|j| (format!("{} [rad]", j.angle_label), zip_t(&s.t, &j.angle)))
-                .collect();
-            let rates: Vec<Series> = joints
-                .iter()
-                .map(|j| (format!("{} [rad/s]", j.rate_label), zip_t(&s.t, &j.rate)))
-                .collect();
-            let caption = format!("{}: joint angles", data.title);
-            let axes = Axes::new(&caption, "t [s]", "angle [rad]", labels);
-            panel(
-                &areas[0],
-                &axes,
-                Some((t0, t1, f64::NAN, f64::NAN)),
-                &angles,
-                false,
-            )?;
-            let axes = Axes::new("joint rates", "t [s]", "rate [rad/s]", labels);
-            panel(
-                &areas[1],
-                &axes,
-                Some((t0, t1, f64::NAN, f64::NAN)),
-                &rates,
-                false,
-            )?;
-            let axes = Axes::new("energy error", "t [s]", "E(t) - E(0) [J]", labels);
-            panel(
-                &areas[2],
-                &axes,
-                Some((t0, t1, f64::NAN, f64::NAN)),
-                &energy,
-                true,
-            )?;
-        }
-        PlotKind::Phase => {
-            let joints = joints(data.links, data.hanging, s);
-            // The links after the arm; a one-link chain shows its only link.
-            let shown: Vec<&Joint> = if joints.len() > 1 {
-                joints[1..].iter().collect()
-            } else {
-                joints.iter().collect()
-            };
-            let areas = root.split_evenly((1, shown.len().max(1)));
-            for (area, j) in areas.iter().zip(shown) {
-                let points: Vec<(f64, f64)> = j
-                    .angle
-                    .iter()
-                    .copied()
-                    .zip(j.rate.iter().copied())
-                    .collect();
-                let caption = format!("{}: phase portrait of {}", data.title, j.name);
-                let x = format!("{} [rad]", j.angle_label);
-                let y = format!("{} [rad/s]", j.rate_label);
-                let axes = Axes::new(&caption, &x, &y, labels);
-                panel(area, &axes, None, &[(j.name.clone(), points)], false)?;
-            }
-        }
+        PlotKind::Ambient => draw_ambient(root, data, labels, (t0, t1), &energy),
+        PlotKind::Joints => draw_joints(root, data, labels, (t0, t1), &energy),
+        PlotKind::Phase => draw_phase(root, data, labels),
+    }
+}
+
+/// The ambient components of `q` over time (upper 3/5), the energy error below.
+fn draw_ambient<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    data: &PlotData,
+    labels: bool,
+    (t0, t1): (f64, f64),
+    energy: &[Series],
+) -> DrawResult<DB> {
+    let s = data.samples;
+    let nq = s.nq;
+    let (_, height) = root.dim_in_pixel();
+    let (upper, lower) = root.split_vertically(height * 3 / 5);
+    let series: Vec<Series> = data
+        .names
+        .iter()
+        .enumerate()
+        .map(|(j, name)| {
+            let points = (0..s.t.len()).map(|k| (s.t[k], s.q[k * nq + j])).collect();
+            (name.clone(), points)
+        })
+        .collect();
+    let caption = format!("{}: link directions (ambient components)", data.title);
+    let axes = Axes::new(&caption, "t [s]", "component of q [1]", labels);
+    panel(&upper, &axes, Some((t0, t1, -1.1, 1.1)), &series, false)?;
+    let axes = Axes::new("energy error", "t [s]", "E(t) - E(0) [J]", labels);
+    panel(
+        &lower,
+        &axes,
+        Some((t0, t1, f64::NAN, f64::NAN)),
+        energy,
+        true,
+    )
+}
+
+/// The joint angles, their rates and the energy error over time, one panel each.
+fn draw_joints<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    data: &PlotData,
+    labels: bool,
+    (t0, t1): (f64, f64),
+    energy: &[Series],
+) -> DrawResult<DB> {
+    let s = data.samples;
+    let joints = joints(data.links, data.hanging, s);
+    let areas = root.split_evenly((3, 1));
+    let angles: Vec<Series> = joints
+        .iter()
+        .map(|j| (format!("{} [rad]", j.angle_label), zip_t(&s.t, &j.angle)))
+        .collect();
+    let rates: Vec<Series> = joints
+        .iter()
+        .map(|j| (format!("{} [rad/s]", j.rate_label), zip_t(&s.t, &j.rate)))
+        .collect();
+    let whole = Some((t0, t1, f64::NAN, f64::NAN));
+    let caption = format!("{}: joint angles", data.title);
+    let axes = Axes::new(&caption, "t [s]", "angle [rad]", labels);
+    panel(&areas[0], &axes, whole, &angles, false)?;
+    let axes = Axes::new("joint rates", "t [s]", "rate [rad/s]", labels);
+    panel(&areas[1], &axes, whole, &rates, false)?;
+    let axes = Axes::new("energy error", "t [s]", "E(t) - E(0) [J]", labels);
+    panel(&areas[2], &axes, whole, energy, true)
+}
+
+/// The phase portrait (angle, rate) of each link after the arm, side by side; a one-link chain
+/// shows its only link.
+fn draw_phase<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    data: &PlotData,
+    labels: bool,
+) -> DrawResult<DB> {
+    let joints = joints(data.links, data.hanging, data.samples);
+    let shown: Vec<&Joint> = if joints.len() > 1 {
+        joints[1..].iter().collect()
+    } else {
+        joints.iter().collect()
+    };
+    let areas = root.split_evenly((1, shown.len().max(1)));
+    for (area, j) in areas.iter().zip(shown) {
+        let points: Vec<(f64, f64)> = j
+            .angle
+            .iter()
+            .copied()
+            .zip(j.rate.iter().copied())
+            .collect();
+        let caption = format!("{}: phase portrait of {}", data.title, j.name);
+        let x = format!("{} [rad]", j.angle_label);
+        let y = format!("{} [rad/s]", j.rate_label);
+        let axes = Axes::new(&caption, &x, &y, labels);
+        panel(area, &axes, None, &[(j.name.clone(), points)], false)?;
     }
     Ok(())
 }
