@@ -1,14 +1,16 @@
 //! The lab rig (a DC motor driven by a voltage, back-EMF, friction) swung up and balanced by the
 //! digital controller of `furuta::control::digital_swing_up`: 500 Hz zero-order hold,
-//! 2048-count encoders and estimated velocities, on furuta's own simulation. The MuJoCo plant's
+//! 2048-count encoders and the extended Kalman filter of `furuta::estimate` in the loop, on
+//! furuta's own simulation. The MuJoCo plant's
 //! version of the same runs is `python/tests/test_lab_control.py`.
 
 use std::cell::Cell;
 
 use furuta::control::{
     catch_region, digital_swing_up, feasibility, smallest_limit, tilted_hanging, Controller,
-    DigitalDesign, LocalLqr, Mode, Sensing, CUTOFF_FRACTION,
+    DigitalDesign, LocalLqr, Mode, Observer, Sensing,
 };
+use furuta::estimate::DEFAULT_Q_NOISE;
 use furuta::integrate::{FixedStep, Rk4};
 use furuta::models::Lab;
 use furuta::nalgebra::{DMatrix, SVector, Vector1, Vector4};
@@ -26,15 +28,18 @@ fn light() -> Lab {
     }
 }
 
-fn design(u_max: f64, delay: bool) -> DigitalDesign<1> {
-    let period = 1.0 / RATE;
+const KALMAN: Observer = Observer::Kalman {
+    q_noise: DEFAULT_Q_NOISE,
+};
+
+fn design(u_max: f64, delay: bool, observer: Observer) -> DigitalDesign<1> {
     DigitalDesign {
         u_max: Vector1::new(u_max),
-        period,
+        period: 1.0 / RATE,
         delay,
         sensing: Sensing::Encoders {
             counts: COUNTS,
-            cutoff: CUTOFF_FRACTION * std::f64::consts::PI / period,
+            observer,
         },
         q: None,
         r: None,
@@ -46,10 +51,21 @@ fn tilt(q: &SVector<f64, 4>) -> f64 {
     q[2].atan2(q[3]).abs()
 }
 
-/// From 0.05 rad off hanging at rest, `t_end` seconds: the time from which `|tilt| ≤ 0.01` held
-/// to the end, the switches, the largest input applied.
-fn swing(m: &Lab, u_max: f64, delay: bool, t_end: f64) -> (Option<f64>, usize, f64) {
-    let (c, _) = digital_swing_up(m, &design(u_max, delay)).unwrap();
+/// A run of the digital swing-up from 0.05 rad off hanging at rest.
+struct Swing {
+    /// The time from which `|tilt| ≤ 0.01` held to the end.
+    balanced_from: Option<f64>,
+    /// The supervisor's switches.
+    switches: usize,
+    /// The largest input applied.
+    largest: f64,
+    /// The RMSE of the pendulum's rate the controller was given, against the truth, over the
+    /// samples [rad/s].
+    rate_rmse: f64,
+}
+
+fn swing(m: &Lab, u_max: f64, delay: bool, observer: Observer, t_end: f64) -> Swing {
+    let (c, _) = digital_swing_up(m, &design(u_max, delay, observer)).unwrap();
     let a: f64 = 0.05;
     let s0 = State::for_model(
         m,
@@ -59,9 +75,19 @@ fn swing(m: &Lab, u_max: f64, delay: bool, t_end: f64) -> (Option<f64>, usize, f
     .unwrap();
     let from = Cell::new(None::<f64>);
     let largest = Cell::new(0.0f64);
+    let (sq, samples, next) = (Cell::new(0.0), Cell::new(0usize), Cell::new(0usize));
+    let rate = |q: &SVector<f64, 4>, qd: &SVector<f64, 4>| q[2] * qd[3] - q[3] * qd[2];
     let law = |t: f64, q: &SVector<f64, 4>, qd: &SVector<f64, 4>| {
         let u = c.control(t, q, qd);
         largest.set(largest.get().max(u[0].abs()));
+        // The first call at or after a sample instant is the sample.
+        if t >= next.get() as f64 / RATE - 1e-9 {
+            next.set(next.get() + 1);
+            if let Some((qe, qde)) = c.estimate() {
+                sq.set(sq.get() + (rate(&qe, &qde) - rate(q, qd)).powi(2));
+                samples.set(samples.get() + 1);
+            }
+        }
         u
     };
     let h = 0.25 / RATE;
@@ -77,33 +103,67 @@ fn swing(m: &Lab, u_max: f64, delay: bool, t_end: f64) -> (Option<f64>, usize, f
         })
         .unwrap();
     assert_eq!(c.inner.mode(), Mode::Balance);
-    (from.get(), c.inner.switches(), largest.get())
+    Swing {
+        balanced_from: from.get(),
+        switches: c.inner.switches(),
+        largest: largest.get(),
+        rate_rmse: (sq.get() / samples.get() as f64).sqrt(),
+    }
 }
 
 #[test]
 fn light_damping_at_10_volts_is_balanced_within_6_s_and_held() {
-    let (from, switches, largest) = swing(&light(), 10.0, false, 20.0);
-    let from = from.expect("balanced at the end");
-    eprintln!("light damping, 10 V: balanced from {from:.3} s, {switches} switches");
+    let r = swing(&light(), 10.0, false, KALMAN, 20.0);
+    let from = r.balanced_from.expect("balanced at the end");
+    eprintln!(
+        "light damping, 10 V, EKF: balanced from {from:.3} s, {} switches, pendulum rate RMSE {:.4} rad/s",
+        r.switches, r.rate_rmse
+    );
     assert!(from <= 6.0, "{from}");
-    assert!(switches <= 3, "{switches}");
-    assert!(largest <= 10.0 && largest > 9.0, "{largest}");
+    assert!(r.switches <= 3, "{}", r.switches);
+    assert!(r.largest <= 10.0 && r.largest > 9.0, "{}", r.largest);
+}
+
+/// In the loop, the filter gives the controller a far better rate than the lab baseline does on
+/// the same run, and both swing up.
+#[test]
+fn the_kalman_filter_in_the_loop_beats_the_filtered_difference() {
+    let ekf = swing(&light(), 10.0, false, KALMAN, 8.0);
+    let diff = swing(
+        &light(),
+        10.0,
+        false,
+        Observer::default_difference(1.0 / RATE),
+        8.0,
+    );
+    eprintln!(
+        "pendulum rate RMSE in the loop: EKF {:.4} rad/s, filtered difference {:.4} rad/s; balanced from {:?} and {:?} s",
+        ekf.rate_rmse, diff.rate_rmse, ekf.balanced_from, diff.balanced_from
+    );
+    assert!(ekf.balanced_from.is_some() && diff.balanced_from.is_some());
+    assert!(ekf.rate_rmse < 0.3 * diff.rate_rmse);
 }
 
 #[test]
 fn a_one_sample_delay_is_compensated() {
-    let (from, switches, _) = swing(&light(), 10.0, true, 20.0);
-    let from = from.expect("balanced at the end");
-    eprintln!("light damping, 10 V, delay: balanced from {from:.3} s, {switches} switches");
-    assert!(from <= 6.0 && switches <= 3, "{from} {switches}");
+    let r = swing(&light(), 10.0, true, KALMAN, 20.0);
+    let from = r.balanced_from.expect("balanced at the end");
+    eprintln!(
+        "light damping, 10 V, delay: balanced from {from:.3} s, {} switches",
+        r.switches
+    );
+    assert!(from <= 6.0 && r.switches <= 3, "{from} {}", r.switches);
 }
 
 #[test]
 fn default_damping_at_18_volts_is_balanced_within_10_s() {
-    let (from, switches, _) = swing(&Lab::new(), 18.0, false, 20.0);
-    let from = from.expect("balanced at the end");
-    eprintln!("default damping, 18 V: balanced from {from:.3} s, {switches} switches");
-    assert!(from <= 10.0 && switches <= 3, "{from} {switches}");
+    let r = swing(&Lab::new(), 18.0, false, KALMAN, 20.0);
+    let from = r.balanced_from.expect("balanced at the end");
+    eprintln!(
+        "default damping, 18 V: balanced from {from:.3} s, {} switches",
+        r.switches
+    );
+    assert!(from <= 10.0 && r.switches <= 3, "{from} {}", r.switches);
 }
 
 /// The MuJoCo measurement: on the default damping, bang–bang pumping along
@@ -188,10 +248,10 @@ fn the_catch_region_is_caught() {
 #[test]
 fn bad_designs_are_refused() {
     let m = light();
-    let mut d = design(10.0, false);
+    let mut d = design(10.0, false, KALMAN);
     d.period = 0.0;
     assert!(digital_swing_up(&m, &d).is_err());
-    assert!(digital_swing_up(&m, &design(-1.0, false)).is_err());
+    assert!(digital_swing_up(&m, &design(-1.0, false, KALMAN)).is_err());
 }
 
 /// The conventional pendulum under the same digital controller (1 kHz, exact states, the

@@ -126,6 +126,8 @@ class Model:
         rate: float,
         delay: bool = False,
         encoder_counts: Optional[int] = None,
+        observer: str = "kalman",
+        q_noise: Optional[float] = None,
     ) -> SwingUp: ...
     def simulate(
         self,

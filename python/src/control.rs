@@ -4,9 +4,9 @@
 use std::sync::Mutex;
 
 use furuta::control::{
-    digital_swing_up, feasibility, tilted_hanging, Controller, DigitalDesign, Sensing,
-    CUTOFF_FRACTION,
+    digital_swing_up, feasibility, tilted_hanging, Controller, DigitalDesign, Observer, Sensing,
 };
+use furuta::estimate::DEFAULT_Q_NOISE;
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
 use numpy::PyArray1;
@@ -30,6 +30,48 @@ pub struct SwingUpSpec {
     pub delay: bool,
     /// Encoder counts per revolution, if the controller reads encoders.
     pub counts: Option<u32>,
+    /// How the state is estimated from the encoders.
+    pub observer: ObserverSpec,
+}
+
+/// `Model.swing_up(observer=…, q_noise=…)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ObserverSpec {
+    /// The extended Kalman filter with this process noise [rad²/s³].
+    Kalman(f64),
+    /// The filtered difference at a quarter of the Nyquist frequency.
+    Difference,
+}
+
+impl ObserverSpec {
+    /// Checks the arguments.
+    pub fn parse(name: &str, q_noise: Option<f64>) -> PyResult<Self> {
+        match (name, q_noise) {
+            ("kalman", q) => {
+                let q = q.unwrap_or(DEFAULT_Q_NOISE);
+                if !(q.is_finite() && q >= 0.0) {
+                    return Err(value_error(format!(
+                        "q_noise = {q}: the process noise density must be finite and >= 0 [rad²/s³]"
+                    )));
+                }
+                Ok(ObserverSpec::Kalman(q))
+            }
+            ("difference", None) => Ok(ObserverSpec::Difference),
+            ("difference", Some(_)) => Err(value_error(
+                "q_noise is the Kalman filter's; observer=\"difference\" takes none",
+            )),
+            (other, _) => Err(value_error(format!(
+                "observer = {other:?}: give \"kalman\" or \"difference\""
+            ))),
+        }
+    }
+
+    fn observer(self, period: f64) -> Observer {
+        match self {
+            ObserverSpec::Kalman(q_noise) => Observer::Kalman { q_noise },
+            ObserverSpec::Difference => Observer::default_difference(period),
+        }
+    }
 }
 
 impl SwingUpSpec {
@@ -37,11 +79,11 @@ impl SwingUpSpec {
     /// when the controller reads encoders and is called from outside furuta.
     fn design<const NU: usize>(&self, measured: bool) -> DigitalDesign<NU> {
         let period = 1.0 / self.rate;
-        let cutoff = CUTOFF_FRACTION * std::f64::consts::PI / period;
+        let observer = self.observer.observer(period);
         let sensing = match (self.counts, measured) {
             (None, _) => Sensing::Exact,
-            (Some(_), true) => Sensing::Measured { cutoff },
-            (Some(counts), false) => Sensing::Encoders { counts, cutoff },
+            (Some(counts), true) => Sensing::Measured { counts, observer },
+            (Some(counts), false) => Sensing::Encoders { counts, observer },
         };
         DigitalDesign {
             u_max: SVector::from_element(self.u_max),
@@ -149,6 +191,7 @@ impl SwingUp {
         rate: f64,
         delay: bool,
         encoder_counts: Option<u32>,
+        observer: ObserverSpec,
     ) -> PyResult<Self> {
         if !(u_max.is_finite() && u_max > 0.0) {
             return Err(value_error(format!(
@@ -174,6 +217,7 @@ impl SwingUp {
             rate,
             delay,
             counts: encoder_counts,
+            observer,
         };
         let built = model.visit(Build(&spec)).map_err(value_error)?;
         Ok(SwingUp {
@@ -313,8 +357,17 @@ impl SwingUp {
 
     fn __repr__(&self) -> String {
         format!(
-            "SwingUp(model={:?}, u_max={}, rate={}, delay={}, encoder_counts={:?}, catch_level={:.4e})",
-            self.spec.model, self.spec.u_max, self.spec.rate, self.spec.delay, self.spec.counts, self.level
+            "SwingUp(model={:?}, u_max={}, rate={}, delay={}, encoder_counts={:?}, observer={}, catch_level={:.4e})",
+            self.spec.model,
+            self.spec.u_max,
+            self.spec.rate,
+            self.spec.delay,
+            self.spec.counts,
+            match self.spec.observer {
+                ObserverSpec::Kalman(q) => format!("kalman(q_noise={q})"),
+                ObserverSpec::Difference => "difference".to_string(),
+            },
+            self.level
         )
     }
 }

@@ -630,18 +630,25 @@ impl Model {
     /// `u_max` (in the input's units: V for a motor voltage, N m for a torque), the discrete LQR
     /// of the upright equilibrium at `rate` Hz, its catch region (checked on the nonlinear
     /// sampled loop) and the supervisor between them, with a one-sample `delay` and
-    /// `encoder_counts` if asked. Returns a `SwingUp`: call it as `c(q, qdot)` once per sample
-    /// (from a loop driving any plant), or pass it to `simulate(controller=c)`. Raises
-    /// `ValueError` for a limit or rate that is not positive, fewer than 4 counts.
-    #[pyo3(signature = (u_max, rate, delay=false, encoder_counts=None))]
+    /// `encoder_counts` if asked. With encoders the state comes from `observer`: `"kalman"`
+    /// (default: the extended Kalman filter of `Model.estimator`, process noise `q_noise`
+    /// rad²/s³, default 1e-2) or `"difference"` (the filtered difference of the readings).
+    /// Returns a `SwingUp`: call it as `c(q, qdot)` once per sample (from a loop driving any
+    /// plant), or pass it to `simulate(controller=c)`. Raises `ValueError` for a limit or rate
+    /// that is not positive, fewer than 4 counts, an unknown observer or a negative noise.
+    #[pyo3(signature = (u_max, rate, delay=false, encoder_counts=None, observer="kalman", q_noise=None))]
+    #[allow(clippy::too_many_arguments)]
     fn swing_up(
         &self,
         u_max: f64,
         rate: f64,
         delay: bool,
         encoder_counts: Option<u32>,
+        observer: &str,
+        q_noise: Option<f64>,
     ) -> PyResult<control::SwingUp> {
-        guarded(|| control::SwingUp::design(self, u_max, rate, delay, encoder_counts))
+        let observer = control::ObserverSpec::parse(observer, q_noise)?;
+        guarded(|| control::SwingUp::design(self, u_max, rate, delay, encoder_counts, observer))
     }
 
     /// Integrates from `(q0, qdot0)` with `integrator` (`"lgvi"`, `"rk4"` or `"dopri"`) for

@@ -1,6 +1,7 @@
 """furuta's digital swing-up (`Model.swing_up`) judged on a plant furuta did not write: the MuJoCo
 rig of mujoco_rig.py, driven at 500 Hz with a sample-and-hold voltage, read by 2048-count
-encoders (the controller estimates the velocities from the readings).
+encoders (the controller estimates the state from the readings with furuta's extended Kalman
+filter).
 
 The full robustness table (20 draws) is `python/examples/lab_robustness.py`; CI runs the first
 `ROBUST_DRAWS` of the same seeded draws.
@@ -120,6 +121,12 @@ def test_bad_arguments_are_value_errors():
         model.swing_up(u_max=10.0, rate=-1.0)
     with pytest.raises(ValueError, match="at least 4 counts"):
         model.swing_up(u_max=10.0, rate=RATE, encoder_counts=3)
+    with pytest.raises(ValueError, match="kalman"):
+        model.swing_up(u_max=10.0, rate=RATE, encoder_counts=COUNTS, observer="luenberger")
+    with pytest.raises(ValueError, match="q_noise"):
+        model.swing_up(u_max=10.0, rate=RATE, encoder_counts=COUNTS, q_noise=-1.0)
+    with pytest.raises(ValueError, match="q_noise"):
+        model.swing_up(u_max=10.0, rate=RATE, encoder_counts=COUNTS, observer="difference", q_noise=1.0)
     c = model.swing_up(u_max=10.0, rate=RATE)
     with pytest.raises(ValueError, match="qdot is needed"):
         c(np.array([1.0, 0.0, 0.0, -1.0]))

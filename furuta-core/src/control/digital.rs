@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, SVector};
 
 use super::catch::{catch_region, CatchRegion};
 use super::local_lqr::LocalLqr;
-use super::sampled::{SampledLoop, Sensing};
+use super::sampled::{Observer, SampledLoop, Sensing};
 use super::supervisor::Supervisor;
 use super::swing_up::EnergySwingUp;
 use super::ControlError;
@@ -44,7 +44,8 @@ pub struct DigitalDesign<const NU: usize> {
 /// symmetric in left free, the catch region `xᵀSx ≤ c` of [`catch_region`] (on which the LQR
 /// does not saturate and the nonlinear sampled loop decreases `xᵀSx`), a [`Supervisor`] that
 /// catches there and releases above [`RELEASE_FACTOR`]` · c`, all inside a [`SampledLoop`] at
-/// the period with the delay and sensing asked for.
+/// the period with the delay and sensing asked for (with [`Observer::Kalman`], the extended
+/// Kalman filter of `model` in the loop).
 ///
 /// # Errors
 /// A limit or period that is not positive and finite ([`ControlError::NonFinite`]); the
@@ -88,6 +89,17 @@ where
     );
     if design.delay {
         c = c.with_prediction(model.clone());
+    }
+    if let Sensing::Encoders {
+        observer: Observer::Kalman { .. },
+        ..
+    }
+    | Sensing::Measured {
+        observer: Observer::Kalman { .. },
+        ..
+    } = design.sensing
+    {
+        c = c.with_observer_model(model.clone());
     }
     Ok((c, region))
 }

@@ -43,7 +43,7 @@ pub use feasibility::{feasibility, smallest_limit, tilted_hanging, Feasibility};
 pub use local_lqr::LocalLqr;
 pub use riccati::{care, lqr, ControlError, Lqr, RESIDUAL_TOL};
 pub use sampled::{
-    encoder_reading, quantize, FilteredDifference, SampledLoop, Sensing, CUTOFF_FRACTION,
+    encoder_reading, quantize, Observer, SampledLoop, Sensing, TangentDifference, CUTOFF_FRACTION,
 };
 pub use supervisor::{Mode, Supervisor, CATCH, RELEASE};
 pub use swing_up::{default_input_limit, default_torque_limit, EnergySwingUp};

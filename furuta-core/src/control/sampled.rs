@@ -1,13 +1,16 @@
 //! A digital control loop around any controller: sampling at a fixed rate, a zero-order hold, an
 //! optional one-sample computation delay, and encoders with a state estimate.
 
-use core::cell::Cell;
+use core::cell::{Cell, RefCell};
 use core::f64::consts::TAU;
+use std::boxed::Box;
 use std::sync::Arc;
+use std::vec::Vec;
 
 use nalgebra::SVector;
 
 use super::controller::{sample_index, Controller};
+use crate::estimate::{link_angle, link_filter, DynFilter, Encoder, LinkFilter};
 use crate::integrate::{FixedStep, Rk4};
 use crate::model::{Manifold, Model};
 use crate::state::{offsets, State};
@@ -25,6 +28,10 @@ pub type Predictor<const NQ: usize, const NU: usize> = Arc<
         + Sync,
 >;
 
+/// Builds a loop's Kalman filter from its settings and first measurement (see
+/// [`SampledLoop::with_observer_model`]); `None` when the model has no such filter.
+type FilterFactory = Arc<dyn Fn(&LinkFilter, &[f64]) -> Option<Box<dyn DynFilter>> + Send + Sync>;
+
 /// Integration steps of a prediction over one period.
 const PREDICTION_STEPS: usize = 4;
 
@@ -33,8 +40,8 @@ const PREDICTION_STEPS: usize = 4;
 pub enum Sensing {
     /// The exact state `(q, q̇)`.
     Exact,
-    /// Encoders of `counts` counts per revolution on every joint angle, and an estimate of the
-    /// velocities from them ([`FilteredDifference`]).
+    /// Encoders of `counts` counts per revolution on every joint angle, and a state estimate
+    /// from them by `observer`.
     ///
     /// An S¹ link's encoder reads the link's angle `atan2(q_y, q_x)`. An S² link is read as on
     /// a two-axis gimbal (a Cardan joint with an encoder on each axis, the usual mount of a
@@ -43,16 +50,48 @@ pub enum Sensing {
     Encoders {
         /// Counts per revolution (at least 4).
         counts: u32,
-        /// Cut-off [rad/s] of the first-order filter of the differenced angles.
-        cutoff: f64,
+        /// How the state is estimated from the readings.
+        observer: Observer,
     },
-    /// The configuration given is already a measurement (from encoders outside furuta, e.g. a
-    /// rig's): it is used as it is, and the velocities are estimated from it
-    /// ([`FilteredDifference`]); the velocity given is ignored.
+    /// The configuration given is already a measurement of `counts`-count encoders (from
+    /// outside furuta, e.g. a rig's), and the velocity given is ignored: the state is estimated
+    /// from the readings by `observer`. With [`Observer::Kalman`] an S¹ reading is the lower
+    /// edge of its count, as [`crate::estimate::Encoder::read`] gives it.
     Measured {
+        /// Counts per revolution of the encoders that made the readings (at least 4).
+        counts: u32,
+        /// How the state is estimated from the readings.
+        observer: Observer,
+    },
+}
+
+/// How a [`SampledLoop`] estimates the state from encoder readings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Observer {
+    /// The lab baseline: the readings' configuration, and the velocity from the
+    /// [`TangentDifference`] of consecutive readings with this cut-off [rad/s].
+    Difference {
         /// Cut-off [rad/s] of the first-order filter of the differenced angles.
         cutoff: f64,
     },
+    /// The extended Kalman filter of [`crate::estimate`] on the model (one sensor per link,
+    /// [`crate::estimate::link_filter`]), driven by the inputs the loop applied; the loop needs
+    /// [`SampledLoop::with_observer_model`] (which [`crate::control::digital_swing_up`] calls).
+    Kalman {
+        /// Process noise: the spectral density of the generalized-acceleration noise on every
+        /// link [rad²/s³] ([`crate::estimate::DEFAULT_Q_NOISE`] is the estimator's default).
+        q_noise: f64,
+    },
+}
+
+impl Observer {
+    /// The filtered difference at [`CUTOFF_FRACTION`] of the Nyquist frequency of `period`.
+    #[must_use]
+    pub fn default_difference(period: f64) -> Self {
+        Observer::Difference {
+            cutoff: CUTOFF_FRACTION * core::f64::consts::PI / period,
+        }
+    }
 }
 
 /// The default cut-off of the velocity filter, as a fraction of the sample rate in rad/s: a
@@ -103,12 +142,42 @@ pub fn encoder_reading<const NQ: usize>(
     out
 }
 
-/// The baseline velocity estimate from sampled positions: the difference of consecutive
+/// The Kalman filter's measurement of `q` (the layout of [`link_filter`]: an angle per S¹
+/// link, a direction per S² link): read by `counts`-count encoders here (`simulated`: an S¹
+/// angle as [`Encoder::read`] gives it, an S² direction through the gimbal of
+/// [`encoder_reading`]), or taken as the reading it already is. `None` for fewer than 4 counts.
+fn measurement<const NQ: usize>(
+    manifolds: &[Manifold],
+    q: &SVector<f64, NQ>,
+    counts: u32,
+    simulated: bool,
+) -> Option<Vec<f64>> {
+    let enc = Encoder::new(counts).ok()?;
+    let read = if simulated {
+        encoder_reading(manifolds, q, counts)
+    } else {
+        *q
+    };
+    let mut y = Vec::with_capacity(NQ);
+    for (_, o, m) in offsets(manifolds) {
+        match m {
+            Manifold::S1 => {
+                let angle = link_angle(&q.as_slice()[o..o + 2]);
+                y.push(if simulated { enc.read(angle) } else { angle });
+            }
+            Manifold::S2 => y.extend_from_slice(&read.as_slice()[o..o + 3]),
+        }
+    }
+    Some(y)
+}
+
+/// The baseline velocity estimate from sampled positions of any links (the ambient form of
+/// [`crate::estimate::FilteredDifference`], which works on S¹ angles): the difference of consecutive
 /// readings over the period, projected onto the tangent space (for S¹ links the wrapped angle
 /// difference times the tangent `S q`), through a first-order low-pass filter
 /// `v ← a v + (1 − a) Δq/h`, `a = e^{−ω_c h}`.
 #[derive(Clone, Copy, Debug)]
-pub struct FilteredDifference<const NQ: usize> {
+pub struct TangentDifference<const NQ: usize> {
     /// The last reading.
     last: SVector<f64, NQ>,
     /// The filtered velocity.
@@ -117,11 +186,11 @@ pub struct FilteredDifference<const NQ: usize> {
     samples: usize,
 }
 
-impl<const NQ: usize> FilteredDifference<NQ> {
+impl<const NQ: usize> TangentDifference<NQ> {
     /// A filter whose first reading will be `q` (velocity zero).
     #[must_use]
     pub fn new(q: &SVector<f64, NQ>) -> Self {
-        FilteredDifference {
+        TangentDifference {
             last: *q,
             velocity: SVector::zeros(),
             samples: 0,
@@ -216,26 +285,26 @@ struct LoopMemory<const NQ: usize, const NU: usize> {
     applied: SVector<f64, NU>,
     /// With a delay: the input computed at the last sample, applied from the next.
     pending: SVector<f64, NU>,
-    filter: FilteredDifference<NQ>,
+    filter: TangentDifference<NQ>,
     /// The estimate the controller was given at the last sample.
     estimate: (SVector<f64, NQ>, SVector<f64, NQ>),
 }
 
 /// A digital controller around `inner`: at the first call at or after each sample time
 /// `t0 + k h` it reads the plant ([`Sensing`]), gives `inner` what it read (with encoders, the
-/// quantized configuration and the [`FilteredDifference`] velocity), and holds the input until
+/// estimate of its [`Observer`]), and holds the input until
 /// the next sample. With `delay` the input computed at a sample is applied from the next one (a
 /// computation that takes one period), zero before.
 ///
 /// ```
-/// use furuta_core::control::{Controller, SampledLoop, Sensing};
+/// use furuta_core::control::{Controller, Observer, SampledLoop, Sensing};
 /// use furuta_core::model::Manifold;
 /// use furuta_core::nalgebra::SVector;
 /// // A law that reports the rate it is given: with encoders it sees the estimate.
 /// let law = |_t: f64, q: &SVector<f64, 2>, qd: &SVector<f64, 2>| {
 ///     SVector::<f64, 1>::new(q[0] * qd[1] - q[1] * qd[0])
 /// };
-/// let sensing = Sensing::Encoders { counts: 4096, cutoff: 1e9 };
+/// let sensing = Sensing::Encoders { counts: 4096, observer: Observer::Difference { cutoff: 1e9 } };
 /// let c = SampledLoop::new(law, &[Manifold::S1], 0.01, false, sensing);
 /// let at = |t: f64| {
 ///     let a = 2.0 * t; // turning at 2 rad/s
@@ -249,7 +318,6 @@ struct LoopMemory<const NQ: usize, const NU: usize> {
 ///     }
 /// }
 /// ```
-#[derive(Clone)]
 pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
     /// The law run at each sample.
     pub inner: C,
@@ -261,7 +329,26 @@ pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
     pub sensing: Sensing,
     manifolds: &'static [Manifold],
     predictor: Option<Predictor<NQ, NU>>,
+    observer_model: Option<FilterFactory>,
     memory: Cell<Option<LoopMemory<NQ, NU>>>,
+    /// The running Kalman filter ([`Observer::Kalman`]).
+    filter: RefCell<Option<Box<dyn DynFilter>>>,
+}
+
+impl<C: Clone, const NQ: usize, const NU: usize> Clone for SampledLoop<C, NQ, NU> {
+    fn clone(&self) -> Self {
+        SampledLoop {
+            inner: self.inner.clone(),
+            period: self.period,
+            delay: self.delay,
+            sensing: self.sensing,
+            manifolds: self.manifolds,
+            predictor: self.predictor.clone(),
+            observer_model: self.observer_model.clone(),
+            memory: self.memory.clone(),
+            filter: RefCell::new(self.filter.borrow().as_ref().map(|f| f.boxed_clone())),
+        }
+    }
 }
 
 impl<C: core::fmt::Debug, const NQ: usize, const NU: usize> core::fmt::Debug
@@ -274,6 +361,7 @@ impl<C: core::fmt::Debug, const NQ: usize, const NU: usize> core::fmt::Debug
             .field("delay", &self.delay)
             .field("sensing", &self.sensing)
             .field("predicts", &self.predictor.is_some())
+            .field("observer_model", &self.observer_model.is_some())
             .finish_non_exhaustive()
     }
 }
@@ -298,8 +386,27 @@ where
             sensing,
             manifolds,
             predictor: None,
+            observer_model: None,
             memory: Cell::new(None),
+            filter: RefCell::new(None),
         }
+    }
+
+    /// Gives [`Observer::Kalman`] its model: the loop then runs the extended Kalman filter of
+    /// `model` ([`link_filter`]: an encoder on each S¹ link, a direction on each S² link, the
+    /// latter with the gimbal encoders' quantization `Δ/√12` as its noise), started at the
+    /// first reading at rest and driven by the inputs the loop applied. Without it (or should
+    /// the filter fail), [`Observer::Kalman`] falls back to the filtered difference at
+    /// [`CUTOFF_FRACTION`] of the Nyquist frequency.
+    #[must_use]
+    pub fn with_observer_model<M>(mut self, model: M) -> Self
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+    {
+        self.observer_model = Some(Arc::new(move |config: &LinkFilter, y0: &[f64]| {
+            link_filter(model.clone(), config, y0).and_then(Result::ok)
+        }));
+        self
     }
 
     /// With a delay, gives the law the state predicted by `model` for the next sample (when the
@@ -339,6 +446,66 @@ where
         self.memory.get().map(|m| m.estimate)
     }
 
+    /// The state estimate from encoders of `counts` on the configuration `q`, read here
+    /// (`simulated`) or already a reading.
+    fn observe(
+        &self,
+        q: &SVector<f64, NQ>,
+        counts: u32,
+        observer: Observer,
+        simulated: bool,
+        mem: &mut LoopMemory<NQ, NU>,
+    ) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        let cutoff = match observer {
+            Observer::Difference { cutoff } => cutoff,
+            Observer::Kalman { q_noise } => {
+                if let Some(x) = self.kalman(q, counts, q_noise, simulated, &mem.applied) {
+                    return x;
+                }
+                CUTOFF_FRACTION * core::f64::consts::PI / self.period
+            }
+        };
+        let r = if simulated {
+            encoder_reading(self.manifolds, q, counts)
+        } else {
+            *q
+        };
+        let v = mem.filter.update(self.manifolds, &r, self.period, cutoff);
+        (r, v)
+    }
+
+    /// One step of the Kalman filter on the reading of `q`, with `applied` the input held since
+    /// the last sample; a new filter at the first sample, or when the last one failed.
+    fn kalman(
+        &self,
+        q: &SVector<f64, NQ>,
+        counts: u32,
+        q_noise: f64,
+        simulated: bool,
+        applied: &SVector<f64, NU>,
+    ) -> Option<(SVector<f64, NQ>, SVector<f64, NQ>)> {
+        let factory = self.observer_model.as_ref()?;
+        let y = measurement(self.manifolds, q, counts, simulated)?;
+        let mut slot = self.filter.borrow_mut();
+        let stepped = match slot.as_mut() {
+            Some(f) => f.step(&y, Some(applied.as_slice())).is_ok(),
+            None => false,
+        };
+        if !stepped {
+            let mut config = LinkFilter::new(1.0 / self.period, counts);
+            config.q_noise = std::vec![q_noise];
+            config.direction_std = TAU / f64::from(counts) / 12f64.sqrt();
+            let mut f = factory(&config, &y)?;
+            f.step(&y, None).ok()?;
+            *slot = Some(f);
+        }
+        let f = slot.as_ref()?;
+        Some((
+            SVector::from_column_slice(&f.q()),
+            SVector::from_column_slice(&f.qd()),
+        ))
+    }
+
     /// Reads the plant at a sample and runs the law.
     fn sample(
         &self,
@@ -349,15 +516,8 @@ where
     ) {
         let (qe, qde) = match self.sensing {
             Sensing::Exact => (*q, *qd),
-            Sensing::Encoders { counts, cutoff } => {
-                let r = encoder_reading(self.manifolds, q, counts);
-                let v = mem.filter.update(self.manifolds, &r, self.period, cutoff);
-                (r, v)
-            }
-            Sensing::Measured { cutoff } => {
-                let v = mem.filter.update(self.manifolds, q, self.period, cutoff);
-                (*q, v)
-            }
+            Sensing::Encoders { counts, observer } => self.observe(q, counts, observer, true, mem),
+            Sensing::Measured { counts, observer } => self.observe(q, counts, observer, false, mem),
         };
         mem.estimate = (qe, qde);
         let (qe, qde, te) = match (&self.predictor, self.delay) {
@@ -388,13 +548,14 @@ where
             Some(m) if t >= m.last - 1e-9 * self.period => m,
             _ => {
                 self.inner.reset();
+                self.filter.replace(None);
                 let mut m = LoopMemory {
                     t0: t,
                     k: 0.0,
                     last: t,
                     applied: SVector::zeros(),
                     pending: SVector::zeros(),
-                    filter: FilteredDifference::new(q),
+                    filter: TangentDifference::new(q),
                     estimate: (*q, *qd),
                 };
                 self.sample(t, q, qd, &mut m);
@@ -414,6 +575,7 @@ where
 
     fn reset(&self) {
         self.memory.set(None);
+        self.filter.replace(None);
         self.inner.reset();
     }
 }

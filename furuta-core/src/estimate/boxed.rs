@@ -68,12 +68,14 @@ pub trait DynFilter: Send + Sync {
     fn std_dev(&self) -> Vec<f64>;
     /// The number of measured components.
     fn measured(&self) -> usize;
+    /// A copy of the filter in its current state.
+    fn boxed_clone(&self) -> Box<dyn DynFilter>;
 }
 
 impl<M, const NQ: usize, const NU: usize, const NX: usize, const NY: usize> DynFilter
     for Ekf<M, NQ, NU, NX, NY>
 where
-    M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
 {
     fn step(&mut self, y: &[f64], u_prev: Option<&[f64]>) -> Result<f64, EstimateError> {
         if y.len() != NY {
@@ -114,6 +116,10 @@ where
 
     fn measured(&self) -> usize {
         NY
+    }
+
+    fn boxed_clone(&self) -> Box<dyn DynFilter> {
+        Box::new(self.clone())
     }
 }
 

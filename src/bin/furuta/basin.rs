@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use furuta::control::{Controller, LocalLqr, Saturated};
+use furuta::control::{Controller, LocalLqr, SampledLoop, Saturated};
 use furuta::integrate::{Integrator, Lgvi, Rk4};
 use furuta::models::Visitor;
 use furuta::nalgebra::DVector;
@@ -19,6 +19,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use super::control::{self, At, Weights};
+use super::digital::{Digital, LoopArgs};
 use super::flags::{AtArg, LimitArg, Params, ParamsArg, WeightArgs};
 use super::plot::{self, DrawResult, Figure, ImageFormat};
 use super::values::{create, numbers};
@@ -92,6 +93,10 @@ pub struct BasinArgs {
     pub weights: WeightArgs,
     #[command(flatten)]
     pub params: ParamsArg,
+    /// The controller's digital loop: with --rate the LQR is designed in discrete time and runs
+    /// sampled, reading exact states or --encoder-counts encoders through --observer.
+    #[command(flatten)]
+    pub digital: LoopArgs,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -125,6 +130,7 @@ struct Job {
     dt: f64,
     method: BasinIntegrator,
     u_max: Option<String>,
+    digital: Option<Digital>,
     threads: usize,
     csv: Box<dyn Write>,
     csv_to_stdout: bool,
@@ -184,6 +190,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         Some(path) => Some((path.clone(), ImageFormat::of(path).map_err(Failure::Usage)?)),
         None => None,
     };
+    let digital = Digital::parse(&args.digital, true, false, args.dt, true)?;
     let job = Job {
         at: args.at.parse()?,
         weights: args.weights.parse()?,
@@ -195,6 +202,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         dt: args.dt,
         method: args.integrator,
         u_max: args.limit.u_max.clone(),
+        digital,
         threads,
         csv: Box::new(io::sink()),
         csv_to_stdout: false,
@@ -218,11 +226,32 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
     furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))?
 }
 
+/// A controller `basin` maps: a saturated LQR, continuous or in a digital loop; its LQR gives
+/// the chart of the initial conditions, the settled test and the region it must not leave.
+trait BasinLaw<const NQ: usize, const NU: usize>: Controller<NQ, NU> + Clone + Send {
+    /// The LQR inside.
+    fn lqr(&self) -> &LocalLqr<NQ, NU>;
+}
+
+impl<const NQ: usize, const NU: usize> BasinLaw<NQ, NU> for Saturated<LocalLqr<NQ, NU>, NU> {
+    fn lqr(&self) -> &LocalLqr<NQ, NU> {
+        &self.inner
+    }
+}
+
+impl<const NQ: usize, const NU: usize> BasinLaw<NQ, NU>
+    for SampledLoop<Saturated<LocalLqr<NQ, NU>, NU>, NQ, NU>
+{
+    fn lqr(&self) -> &LocalLqr<NQ, NU> {
+        &self.inner.inner
+    }
+}
+
 /// Runs one initial condition: `x(0)` with `x[i] = a`, `x[j] = b`.
 #[allow(clippy::too_many_arguments)]
-fn run_cell<M, const NQ: usize, const NU: usize>(
+fn run_cell<M, L, const NQ: usize, const NU: usize>(
     model: &M,
-    law: &Saturated<LocalLqr<NQ, NU>, NU>,
+    law: &L,
     dim: usize,
     (i, j): (usize, usize),
     (a, b): (f64, f64),
@@ -231,9 +260,10 @@ fn run_cell<M, const NQ: usize, const NU: usize>(
 ) -> Cell
 where
     M: Model<NQ, NU, Scalar = f64>,
+    L: BasinLaw<NQ, NU>,
 {
     law.reset();
-    let lqr = &law.inner;
+    let lqr = law.lqr();
     let mut x = DVector::<f64>::zeros(2 * dim);
     x[i] = a;
     x[j] = b;
@@ -365,16 +395,17 @@ impl Job {
 
     /// Runs every initial condition of the grid over `plane` on `self.threads` threads, with a
     /// progress bar; the cells in row-major order and the seconds taken.
-    fn sweep<M, const NQ: usize, const NU: usize>(
+    fn sweep<M, L, const NQ: usize, const NU: usize>(
         &self,
         model: &M,
-        law: &Saturated<LocalLqr<NQ, NU>, NU>,
+        law: &L,
         dim: usize,
         plane: &Plane,
         stop: f64,
     ) -> Result<(Vec<Cell>, f64), Failure>
     where
         M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+        L: BasinLaw<NQ, NU>,
     {
         let n = self.grid;
         let (r1, r2) = plane.ranges;
@@ -462,7 +493,7 @@ impl Visitor for Job {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let mut model = base;
         self.params.apply(&mut model, name)?;
@@ -474,21 +505,53 @@ impl Visitor for Job {
         let plane = self.plane(name, &names, dim)?;
         let (i, j) = plane.axes;
         let n = self.grid;
-        let stop = stop_level(&lqr, &u_max);
-        let law = Saturated::new(lqr, u_max);
-        let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+        let (cells, elapsed, gain) = match self.digital {
+            None => {
+                let stop = stop_level(&lqr, &u_max);
+                let law = Saturated::new(lqr, u_max);
+                let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+                (cells, elapsed, law.inner.gain().clone())
+            }
+            Some(d) => {
+                let looped = control::Loop {
+                    period: d.sampling.period,
+                    sensing: d.sensing,
+                    delay: d.delay,
+                };
+                let law =
+                    control::sampled_lqr(&model, name, &self.at, &self.weights, u_max, looped)?;
+                let stop = stop_level(&law.inner.inner, &u_max);
+                let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+                (cells, elapsed, law.inner.inner.gain().clone())
+            }
+        };
         self.write_csv((&names[i], &names[j]), &cells)?;
+        let sampled = self
+            .digital
+            .map(|d| format!(", {}", d.describe()))
+            .unwrap_or_default();
 
         if let Some((path, format)) = &self.plot {
             let data = HeatMap {
                 title: format!(
-                    "{name}: LQR at {}, |u| <= {}",
+                    "{name}: LQR at {}, |u| <= {}{}",
                     self.at.describe(),
                     u_max
                         .iter()
                         .map(|x| format!("{x:.4}"))
                         .collect::<Vec<_>>()
-                        .join(",")
+                        .join(","),
+                    self.digital
+                        .map(|d| format!(
+                            ", {} Hz{}",
+                            1.0 / d.sampling.period,
+                            match d.sensing {
+                                furuta::control::Sensing::Encoders { counts, .. } =>
+                                    format!(", {counts} counts"),
+                                _ => String::new(),
+                            }
+                        ))
+                        .unwrap_or_default()
                 ),
                 x_name: names[i].clone(),
                 y_name: names[j].clone(),
@@ -509,11 +572,11 @@ impl Visitor for Job {
         let caught = cells.iter().filter(|c| c.caught).count();
         let _ = writeln!(
             io::stderr(),
-            "{name}: LQR at {} (K = {}), torque limit {}\nbasin over {} x {}: {caught} of {} \
+            "{name}: LQR at {} (K = {}){sampled}, torque limit {}\nbasin over {} x {}: {caught} of {} \
              initial conditions caught ({:.1}%), settled to |x| <= {SETTLED} within t = {} s\n\
              {} threads, {elapsed:.3} s ({:.1} initial conditions/s)",
             self.at.describe(),
-            control::row_text(law.inner.gain()),
+            control::row_text(&gain),
             control::limit_text(&u_max, default_limit),
             names[i],
             names[j],

@@ -4,7 +4,8 @@
 use furuta::analysis::Equilibrium;
 use furuta::control::{
     default_input_limit, digital_swing_up, feasibility, smallest_limit, tilted_hanging,
-    CatchRegion, ControlError, DigitalDesign, DigitalSwingUp, LocalLqr, Sensing,
+    CatchRegion, ControlError, DigitalDesign, DigitalSwingUp, LocalLqr, Observer, SampledLoop,
+    Saturated, Sensing,
 };
 use furuta::nalgebra::{DMatrix, SVector};
 use furuta::Model;
@@ -230,15 +231,25 @@ pub fn limit_text<const NU: usize>(u: &SVector<f64, NU>, default: bool) -> Strin
     )
 }
 
-/// The swing-up controller of `model`: [`digital_swing_up`] at the sample period `period` with
-/// exact states, the LQR weighted by `weights`, both laws limited to `u_max`; with its catch
-/// region.
+/// How a digital controller runs: its sample period, what it reads, a one-sample delay.
+#[derive(Clone, Copy, Debug)]
+pub struct Loop {
+    /// The sample period [s].
+    pub period: f64,
+    /// What the controller reads.
+    pub sensing: Sensing,
+    /// A one-sample computation delay.
+    pub delay: bool,
+}
+
+/// The swing-up controller of `model`: [`digital_swing_up`] in the loop `at`, the LQR weighted
+/// by `weights`, both laws limited to `u_max`; with its catch region.
 pub fn swing_up<M, const NQ: usize, const NU: usize>(
     model: &M,
     name: &str,
     weights: &Weights,
     u_max: SVector<f64, NU>,
-    period: f64,
+    digital: Loop,
 ) -> Result<(DigitalSwingUp<M, NQ, NU>, CatchRegion), Failure>
 where
     M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
@@ -249,13 +260,56 @@ where
     let (q, r) = weights.matrices(&lqr.coords(), NU, name)?;
     let spec = DigitalDesign {
         u_max,
-        period,
-        delay: false,
-        sensing: Sensing::Exact,
+        period: digital.period,
+        delay: digital.delay,
+        sensing: digital.sensing,
         q: Some(q),
         r: Some(r),
     };
     digital_swing_up(model, &spec).map_err(|e| design_failure(name, &at, &e))
+}
+
+/// The LQR of `model` at `at` designed in discrete time for the loop `digital` (weights per
+/// sample), saturated at `u_max` and run in that loop (with the model's Kalman filter or
+/// prediction where the loop needs them).
+pub fn sampled_lqr<M, const NQ: usize, const NU: usize>(
+    model: &M,
+    name: &str,
+    at: &At,
+    weights: &Weights,
+    u_max: SVector<f64, NU>,
+    digital: Loop,
+) -> Result<SampledLoop<Saturated<LocalLqr<NQ, NU>, NU>, NQ, NU>, Failure>
+where
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+{
+    let (eq, continuous) = design(model, name, at, weights)?;
+    let (q, r) = weights.matrices(&continuous.coords(), NU, name)?;
+    let lin = eq
+        .linearize(model)
+        .map_err(|e| design_failure(name, at, &ControlError::Analysis(e)))?;
+    let lqr = LocalLqr::from_linearization_sampled(M::MANIFOLDS, &lin, &q, &r, digital.period)
+        .map_err(|e| design_failure(name, at, &e))?;
+    let mut c = SampledLoop::new(
+        Saturated::new(lqr, u_max),
+        M::MANIFOLDS,
+        digital.period,
+        digital.delay,
+        digital.sensing,
+    );
+    if digital.delay {
+        c = c.with_prediction(model.clone());
+    }
+    if matches!(
+        digital.sensing,
+        Sensing::Encoders {
+            observer: Observer::Kalman { .. },
+            ..
+        }
+    ) {
+        c = c.with_observer_model(model.clone());
+    }
+    Ok(c)
 }
 
 /// What the swing-up can reach at the limit `u_max`: a line for the summary, and whether the

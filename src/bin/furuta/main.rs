@@ -15,6 +15,7 @@ mod basin;
 mod check;
 pub(crate) mod control;
 mod demo;
+pub(crate) mod digital;
 pub(crate) mod estimate;
 pub(crate) mod eval;
 pub(crate) mod flags;

@@ -9,6 +9,7 @@ pub use furuta::integrate::Span;
 
 use super::super::animate;
 use super::super::control::Weights;
+use super::super::digital::{Digital, LoopArgs};
 use super::super::flags::{LimitArg, Params, ParamsArg, WeightArgs};
 use super::super::plot::{ImageFormat, PlotKind};
 use super::super::values::{create, numbers};
@@ -132,14 +133,8 @@ pub struct SimulateArgs {
     pub limit: LimitArg,
     #[command(flatten)]
     pub weights: WeightArgs,
-    /// Sample rate [Hz] of the rig's digital loop: the instants --measurements samples (every
-    /// 1/rate, a whole number of steps of --dt; rk4 or lgvi).
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
-    pub rate: Option<f64>,
-    /// Counts per revolution of the encoders on the S¹ links that --measurements reads (at
-    /// least 4).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub encoder_counts: Option<i64>,
+    #[command(flatten)]
+    pub digital: LoopArgs,
     /// Write the rig's measurements at --rate here, the CSV `furuta estimate --data` reads: t,
     /// theta<i> (encoder angle of each S¹ link, quantized to --encoder-counts), q<i>_1..3 (the
     /// direction of each S² link) and the applied inputs.
@@ -248,6 +243,9 @@ pub struct Sim {
     pub weights: Weights,
     /// `--measurements` with `--rate` and `--encoder-counts`.
     pub measurements: Option<MeasurementsArg>,
+    /// The controller's digital loop: `--controller` with `--rate` (`--encoder-counts`,
+    /// `--observer`, `--q-noise`, `--delay`).
+    pub digital: Option<Digital>,
 }
 
 impl Sim {
@@ -302,10 +300,17 @@ impl Sim {
         if let Some((path, _, _)) = &plot {
             create("plot", path)?;
         }
+        let digital = Digital::parse(
+            &args.digital,
+            args.controller.is_some(),
+            args.measurements.is_some(),
+            schedule.dt,
+            schedule.method != Method::Dopri,
+        )?;
         let measurements = MeasurementsArg::parse(
             args.measurements.as_ref(),
-            args.rate,
-            args.encoder_counts,
+            args.digital.rate,
+            args.digital.encoder_counts,
             schedule.dt,
             schedule.method != Method::Dopri,
         )?;
@@ -328,6 +333,7 @@ impl Sim {
             u_max: args.limit.u_max.clone(),
             weights,
             measurements,
+            digital,
         })
     }
 }

@@ -1,11 +1,14 @@
 //! The input law of a run: constant inputs, or a controller (`--controller`) with the lines that
 //! describe it before and after the run.
 
-use furuta::control::{CatchRegion, Controller, DigitalSwingUp, LocalLqr, Saturated};
+use furuta::control::{
+    CatchRegion, Controller, DigitalSwingUp, LocalLqr, SampledLoop, Saturated, Sensing,
+};
 use furuta::nalgebra::SVector;
 use furuta::Model;
 
 use super::super::control::{self, At, Weights};
+use super::super::digital::Digital;
 use super::super::Failure;
 use super::args::ControllerKind;
 
@@ -15,6 +18,8 @@ pub enum Law<M, const NQ: usize, const NU: usize> {
     Constant(SVector<f64, NU>),
     /// A saturated LQR.
     Lqr(Box<Saturated<LocalLqr<NQ, NU>, NU>>),
+    /// A saturated discrete LQR in a digital loop (`--rate`).
+    SampledLqr(Box<SampledLoop<Saturated<LocalLqr<NQ, NU>, NU>, NQ, NU>>),
     /// The swing-up supervisor, sampled.
     SwingUp(Box<DigitalSwingUp<M, NQ, NU>>),
 }
@@ -33,13 +38,35 @@ where
         u: SVector<f64, NU>,
         u_max: Option<&str>,
         weights: &Weights,
+        digital: Option<&Digital>,
     ) -> Result<(Self, Option<String>), Failure> {
         let Some(kind) = controller else {
             return Ok((Law::Constant(u), None));
         };
         let (u_max, default) = control::torque_limit(model, name, u_max)?;
         let limit = control::limit_text(&u_max, default);
+        let looped = |d: &Digital| control::Loop {
+            period: d.sampling.period,
+            sensing: d.sensing,
+            delay: d.delay,
+        };
         Ok(match kind {
+            ControllerKind::Lqr if digital.is_some() => {
+                let d = digital.map(looped).unwrap_or(control::Loop {
+                    period: control::SAMPLE_PERIOD,
+                    sensing: Sensing::Exact,
+                    delay: false,
+                });
+                let c = control::sampled_lqr(model, name, &At::Inverted, weights, u_max, d)?;
+                let text = format!(
+                    "controller: discrete lqr at the inverted equilibrium, K = {} on x = ({}), \
+                     {}; torque limit {limit}",
+                    control::row_text(c.inner.inner.gain()),
+                    control::state_names(&c.inner.inner.coords()).join(", "),
+                    digital.map(Digital::describe).unwrap_or_default()
+                );
+                (Law::SampledLqr(Box::new(c)), Some(text))
+            }
             ControllerKind::Lqr => {
                 let (_, lqr) = control::design(model, name, &At::Inverted, weights)?;
                 let text = format!(
@@ -51,13 +78,20 @@ where
                 (Law::Lqr(Box::new(Saturated::new(lqr, u_max))), Some(text))
             }
             ControllerKind::SwingUp => {
-                let (sup, region) =
-                    control::swing_up(model, name, weights, u_max, control::SAMPLE_PERIOD)?;
+                let d = digital.map(looped).unwrap_or(control::Loop {
+                    period: control::SAMPLE_PERIOD,
+                    sensing: Sensing::Exact,
+                    delay: false,
+                });
+                let (sup, region) = control::swing_up(model, name, weights, u_max, d)?;
+                let how = match digital {
+                    Some(dl) => dl.describe(),
+                    None => format!("sampled every {} s, reading exact states", d.period),
+                };
                 let mut text = format!(
                     "controller: swing-up (energy, Åström–Furuta) then the discrete lqr at the \
-                     inverted equilibrium, K = {}, sampled every {} s; {}; torque limit {limit}",
+                     inverted equilibrium, K = {}, {how}; {}; torque limit {limit}",
                     control::row_text(sup.inner.lqr.gain()),
-                    control::SAMPLE_PERIOD,
                     catch_text(&region),
                 );
                 if let Some((line, impossible)) = control::feasibility_text(model, &u_max) {
@@ -77,6 +111,7 @@ where
         match self {
             Law::Constant(u) => *u,
             Law::Lqr(c) => c.control(t, q, qd),
+            Law::SampledLqr(c) => c.control(t, q, qd),
             Law::SwingUp(c) => c.control(t, q, qd),
         }
     }
@@ -101,6 +136,11 @@ where
                     text.push_str(&format!("\nthe LQR lost the state: {e}"));
                 }
             }
+            Law::SampledLqr(c) => {
+                if let Some(e) = c.inner.inner.left_region() {
+                    text.push_str(&format!("\nthe LQR lost the state: {e}"));
+                }
+            }
             Law::Constant(_) => {}
         }
         text
@@ -110,6 +150,7 @@ where
     pub fn no_input_reason(&self) -> Option<String> {
         match self {
             Law::Lqr(c) => c.inner.left_region().map(|e| e.to_string()),
+            Law::SampledLqr(c) => c.inner.inner.left_region().map(|e| e.to_string()),
             _ => None,
         }
     }

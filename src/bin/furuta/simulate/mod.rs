@@ -222,6 +222,7 @@ impl Sim {
             u,
             self.u_max.as_deref(),
             &self.weights,
+            self.digital.as_ref(),
         )?;
         let torqued =
             dissipative::<M, NQ, NU>() || self.controller.is_some() || u.iter().any(|&x| x != 0.0);

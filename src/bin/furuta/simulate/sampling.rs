@@ -1,6 +1,5 @@
-//! The rig's digital loop: its sample rate (`--rate`) and what it measures at each sample
-//! (`--encoder-counts`, written by `--measurements`). The sampling is held here, in one place,
-//! so that whatever else runs at the rate (a sampled controller) takes its instants from it.
+//! What the rig measures at each sample of its digital loop (`--encoder-counts` at `--rate`),
+//! written by `--measurements`.
 
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -8,57 +7,11 @@ use std::path::PathBuf;
 use furuta::estimate::{link_angle, Encoder, Unwrap};
 use furuta::Manifold;
 
+use super::super::digital::{encoder_counts, Sampling};
 use super::super::estimate::measurement_header;
 use super::super::state::Link;
 use super::super::values::create;
 use super::super::Failure;
-
-/// The sample instants of a run: every `steps_per_sample` integrator steps of `dt`, that is at
-/// `t0 + k / rate`.
-#[derive(Clone, Copy, Debug)]
-pub struct Sampling {
-    /// The sample period `1/rate`, s.
-    pub period: f64,
-    /// Integrator steps per sample period.
-    pub steps_per_sample: usize,
-}
-
-impl Sampling {
-    /// Checks `--rate` against the integration: a positive finite rate, a fixed-step integrator
-    /// (`fixed_step`), and a time step `dt` that divides the period.
-    pub fn parse(rate: f64, dt: f64, fixed_step: bool) -> Result<Sampling, Failure> {
-        if !(rate.is_finite() && rate > 0.0) {
-            return Err(Failure::Usage(format!(
-                "--rate {rate}: the sample rate must be positive and finite"
-            )));
-        }
-        if !fixed_step {
-            return Err(Failure::Usage(
-                "--rate samples at fixed instants; use a fixed-step integrator (--integrator rk4 or lgvi)".into(),
-            ));
-        }
-        let ratio = 1.0 / (rate * dt);
-        let n = ratio.round();
-        if n < 1.0 || (ratio - n).abs() > 1e-9 * ratio {
-            return Err(Failure::Usage(format!(
-                "--rate {rate}: the sample period {} s must be a whole number of steps of --dt {}",
-                1.0 / rate,
-                dt
-            )));
-        }
-        Ok(Sampling {
-            period: 1.0 / rate,
-            steps_per_sample: n as usize,
-        })
-    }
-
-    /// The time since the start of the sample instant reached after `step` integrator steps,
-    /// `None` between instants.
-    pub fn instant(&self, step: usize) -> Option<f64> {
-        step.is_multiple_of(self.steps_per_sample)
-            .then(|| (step / self.steps_per_sample) as f64 * self.period)
-    }
-}
 
 /// `--measurements`, checked before the model is known: the file and the encoder.
 pub struct MeasurementsArg {
@@ -73,8 +26,9 @@ pub struct MeasurementsArg {
 }
 
 impl MeasurementsArg {
-    /// Checks `--measurements`, `--rate` and `--encoder-counts` together, against the
-    /// integrator's step `dt` and whether it is a fixed-step one.
+    /// Checks `--measurements` with `--rate` and `--encoder-counts`, against the integrator's
+    /// step `dt` and whether it is a fixed-step one ([`Digital::parse`] checks the flags'
+    /// combinations).
     pub fn parse(
         path: Option<&PathBuf>,
         rate: Option<f64>,
@@ -83,17 +37,6 @@ impl MeasurementsArg {
         fixed_step: bool,
     ) -> Result<Option<MeasurementsArg>, Failure> {
         let Some(path) = path else {
-            if let Some(flag) = [
-                ("--rate", rate.is_some()),
-                ("--encoder-counts", counts.is_some()),
-            ]
-            .iter()
-            .find_map(|(f, g)| g.then_some(f))
-            {
-                return Err(Failure::Usage(format!(
-                    "{flag} sets how --measurements FILE.csv samples the rig; give --measurements"
-                )));
-            }
             return Ok(None);
         };
         let (Some(rate), Some(counts)) = (rate, counts) else {
@@ -102,14 +45,7 @@ impl MeasurementsArg {
             ));
         };
         let sampling = Sampling::parse(rate, dt, fixed_step)?;
-        let encoder = u32::try_from(counts)
-            .ok()
-            .and_then(|n| Encoder::new(n).ok())
-            .ok_or_else(|| {
-                Failure::Usage(format!(
-                    "--encoder-counts {counts}: an encoder needs at least 4 counts per revolution"
-                ))
-            })?;
+        let encoder = encoder_counts(counts)?;
         let writer = Box::new(io::BufWriter::new(create("measurements", path)?));
         Ok(Some(MeasurementsArg {
             path: path.clone(),
