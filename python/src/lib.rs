@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod analysis;
+mod control;
 mod estimate;
 mod input;
 mod rows;
@@ -625,6 +626,31 @@ impl Model {
         guarded(|| analysis::Lqr::design(self, py, Q, R, at))
     }
 
+    /// furuta's digital swing-up controller for this model: the energy swing-up limited to
+    /// `u_max` (in the input's units: V for a motor voltage, N m for a torque), the discrete LQR
+    /// of the upright equilibrium at `rate` Hz, its catch region (checked on the nonlinear
+    /// sampled loop) and the supervisor between them, with a one-sample `delay` and
+    /// `encoder_counts` if asked. With encoders the state comes from `observer`: `"kalman"`
+    /// (default: the extended Kalman filter of `Model.estimator`, process noise `q_noise`
+    /// rad²/s³, default 1e-2) or `"difference"` (the filtered difference of the readings).
+    /// Returns a `SwingUp`: call it as `c(q, qdot)` once per sample (from a loop driving any
+    /// plant), or pass it to `simulate(controller=c)`. Raises `ValueError` for a limit or rate
+    /// that is not positive, fewer than 4 counts, an unknown observer or a negative noise.
+    #[pyo3(signature = (u_max, rate, delay=false, encoder_counts=None, observer="kalman", q_noise=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn swing_up(
+        &self,
+        u_max: f64,
+        rate: f64,
+        delay: bool,
+        encoder_counts: Option<u32>,
+        observer: &str,
+        q_noise: Option<f64>,
+    ) -> PyResult<control::SwingUp> {
+        let observer = control::ObserverSpec::parse(observer, q_noise)?;
+        guarded(|| control::SwingUp::design(self, u_max, rate, delay, encoder_counts, observer))
+    }
+
     /// Integrates from `(q0, qdot0)` with `integrator` (`"lgvi"`, `"rk4"` or `"dopri"`) for
     /// `steps` steps of `dt` or until `t_end`; `u` a constant input (default zero) or
     /// `controller` a feedback law (an `Lqr`, or a callable `f(t, q, qdot) -> u`, slower: it
@@ -758,6 +784,7 @@ fn _furuta(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_class::<Model>()?;
     m.add_class::<analysis::Lqr>()?;
+    m.add_class::<control::SwingUp>()?;
     m.add_class::<estimate::Estimator>()?;
     m.add_function(wrap_pyfunction!(estimate::filtered_difference, m)?)?;
     m.add("IntegrationError", m.py().get_type::<IntegrationError>())?;

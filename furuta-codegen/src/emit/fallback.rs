@@ -223,7 +223,7 @@ fn inherent(f: &Fallback) -> TokenStream {
     };
     let forwarded = FORWARDED.iter().map(|fw| {
         let (n, params, ret) = fw.signature(krate, &nq, &nu);
-        let generics = if fw.takes_input() { &gu } else { &g };
+        let generics = if fw.sized_by_inputs() { &gu } else { &g };
         quote!(pub fn #n #generics (&self, #params) -> #ret #never)
     });
     let consts = constants(f);
@@ -268,6 +268,7 @@ fn constants(f: &Fallback) -> TokenStream {
         pub const MASSES: &'static [&'static str] = &[];
         pub const TORQUES: &'static [&'static str] = &[];
         pub const TORQUE_DOCS: &'static [&'static str] = &[];
+        pub const INPUT_UNITS: &'static [&'static str] = &[];
         pub const TORQUE_LINKS: &'static [usize] = &[];
         pub const PARAMETERS: &'static [#krate::ParameterInfo] = &[];
         pub const DERIVED_TEXT: &'static str = "";

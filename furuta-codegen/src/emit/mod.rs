@@ -359,6 +359,11 @@ fn constants(
         .iter()
         .map(|t| t.link)
         .chain(m.motors.iter().map(|t| t.link));
+    let input_units = m
+        .torques
+        .iter()
+        .map(|_| "N m")
+        .chain(m.motors.iter().map(|_| "V"));
     let mass_names = m.masses.iter().map(|a| a.name.to_string());
     let manifold_str = manifold_name(mech);
     // The first paragraph of the doc comment, which may wrap over several lines, as one line.
@@ -398,6 +403,8 @@ fn constants(
             pub const TORQUES: &'static [&'static str] = &[#(#torque_names),*];
             /// Doc comment of each input, in the order of `TORQUES` (empty when it has none).
             pub const TORQUE_DOCS: &'static [&'static str] = &[#(#torque_docs),*];
+            /// The unit of each input, in the order of `TORQUES`: `N m` for a torque, `V` for a motor's voltage.
+            pub const INPUT_UNITS: &'static [&'static str] = &[#(#input_units),*];
             /// Index of the link each input (torque or motor) acts on.
             pub const TORQUE_LINKS: &'static [usize] = &[#(#torque_links),*];
             /// The parameters, in declaration order.
@@ -438,6 +445,8 @@ pub(crate) enum Returns {
     Matrices,
     /// `Jacobians<Scalar, NQ, NU>`.
     Jacobians,
+    /// An NQ × NU matrix.
+    InputMatrix,
 }
 
 /// The `Model` methods forwarded to the inherent methods.
@@ -471,6 +480,11 @@ pub(crate) const FORWARDED: &[Forwarded] = &[
         name: "generalized_force_velocity_jacobian",
         args: &["q", "qd", "input"],
         ret: Returns::Matrix,
+    },
+    Forwarded {
+        name: "input_matrix",
+        args: &["q"],
+        ret: Returns::InputMatrix,
     },
     Forwarded {
         name: "momentum_jacobian",
@@ -527,6 +541,7 @@ impl Forwarded {
             Returns::Matrix => m,
             Returns::Matrices => quote!((#m, #m)),
             Returns::Jacobians => quote!(#krate::Jacobians<Scalar, #nq, #nu>),
+            Returns::InputMatrix => quote!(#na::SMatrix<Scalar, #nq, #nu>),
         };
         (name, quote!(#(#params),*), ret)
     }
@@ -534,6 +549,12 @@ impl Forwarded {
     /// True when the method takes the input vector.
     pub(crate) fn takes_input(&self) -> bool {
         self.args.contains(&"input")
+    }
+
+    /// True when the signature involves the number of inputs (an input argument or a matrix of
+    /// one column per input).
+    pub(crate) fn sized_by_inputs(&self) -> bool {
+        self.takes_input() || matches!(self.ret, Returns::InputMatrix)
     }
 }
 
@@ -576,6 +597,7 @@ fn model_impl(sh: &Common) -> TokenStream {
             const DOF: usize = #dof;
             const PARAMETERS: &'static [#krate::ParameterInfo] = Self::PARAMETERS;
             const TORQUES: &'static [&'static str] = Self::TORQUES;
+            const INPUT_UNITS: &'static [&'static str] = Self::INPUT_UNITS;
             const MASSES: &'static [&'static str] = Self::MASSES;
             const DERIVED_TEXT: &'static str = Self::DERIVED_TEXT;
             const DERIVED_LATEX: &'static str = Self::DERIVED_LATEX;

@@ -1,11 +1,14 @@
 //! The input law of a run: constant inputs, or a controller (`--controller`) with the lines that
 //! describe it before and after the run.
 
-use furuta::control::{Controller, EnergySwingUp, LocalLqr, Saturated, Supervisor};
+use furuta::control::{
+    CatchRegion, Controller, DigitalSwingUp, LocalLqr, SampledLoop, Saturated, Sensing,
+};
 use furuta::nalgebra::SVector;
 use furuta::Model;
 
 use super::super::control::{self, At, Weights};
+use super::super::digital::Digital;
 use super::super::Failure;
 use super::args::ControllerKind;
 
@@ -15,13 +18,15 @@ pub enum Law<M, const NQ: usize, const NU: usize> {
     Constant(SVector<f64, NU>),
     /// A saturated LQR.
     Lqr(Box<Saturated<LocalLqr<NQ, NU>, NU>>),
-    /// The swing-up supervisor.
-    SwingUp(Box<Supervisor<EnergySwingUp<M, NQ, NU>, NQ, NU>>),
+    /// A saturated discrete LQR in a digital loop (`--rate`).
+    SampledLqr(Box<SampledLoop<Saturated<LocalLqr<NQ, NU>, NU>, NQ, NU>>),
+    /// The swing-up supervisor, sampled.
+    SwingUp(Box<DigitalSwingUp<M, NQ, NU>>),
 }
 
 impl<M, const NQ: usize, const NU: usize> Law<M, NQ, NU>
 where
-    M: Model<NQ, NU, Scalar = f64>,
+    M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
 {
     /// The law for `model` (called `name`): the constant input `u` without a controller, else the
     /// controller designed with `weights` and limited to `u_max` (the model's default when not
@@ -33,13 +38,35 @@ where
         u: SVector<f64, NU>,
         u_max: Option<&str>,
         weights: &Weights,
+        digital: Option<&Digital>,
     ) -> Result<(Self, Option<String>), Failure> {
         let Some(kind) = controller else {
             return Ok((Law::Constant(u), None));
         };
         let (u_max, default) = control::torque_limit(model, name, u_max)?;
         let limit = control::limit_text(&u_max, default);
+        let looped = |d: &Digital| control::Loop {
+            period: d.sampling.period,
+            sensing: d.sensing,
+            delay: d.delay,
+        };
         Ok(match kind {
+            ControllerKind::Lqr if digital.is_some() => {
+                let d = digital.map(looped).unwrap_or(control::Loop {
+                    period: control::SAMPLE_PERIOD,
+                    sensing: Sensing::Exact,
+                    delay: false,
+                });
+                let c = control::sampled_lqr(model, name, &At::Inverted, weights, u_max, d)?;
+                let text = format!(
+                    "controller: discrete lqr at the inverted equilibrium, K = {} on x = ({}), \
+                     {}; torque limit {limit}",
+                    control::row_text(c.inner.inner.gain()),
+                    control::state_names(&c.inner.inner.coords()).join(", "),
+                    digital.map(Digital::describe).unwrap_or_default()
+                );
+                (Law::SampledLqr(Box::new(c)), Some(text))
+            }
             ControllerKind::Lqr => {
                 let (_, lqr) = control::design(model, name, &At::Inverted, weights)?;
                 let text = format!(
@@ -51,16 +78,29 @@ where
                 (Law::Lqr(Box::new(Saturated::new(lqr, u_max))), Some(text))
             }
             ControllerKind::SwingUp => {
-                let sup = control::swing_up(model, name, weights, u_max)?;
-                let text = format!(
-                    "controller: swing-up (energy, Åström–Furuta) then lqr at the \
-                     inverted equilibrium, K = {}, catch at x'Sx <= {:.4e}, release above \
-                     {:.4e}, sampled every {} s; torque limit {limit}",
-                    control::row_text(sup.lqr.gain()),
-                    sup.catch * sup.unsaturated_level(),
-                    sup.release * sup.unsaturated_level(),
-                    control::SAMPLE_PERIOD
+                let d = digital.map(looped).unwrap_or(control::Loop {
+                    period: control::SAMPLE_PERIOD,
+                    sensing: Sensing::Exact,
+                    delay: false,
+                });
+                let (sup, region) = control::swing_up(model, name, weights, u_max, d)?;
+                let how = match digital {
+                    Some(dl) => dl.describe(),
+                    None => format!("sampled every {} s, reading exact states", d.period),
+                };
+                let mut text = format!(
+                    "controller: swing-up (energy, Åström–Furuta) then the discrete lqr at the \
+                     inverted equilibrium, K = {}, {how}; {}; torque limit {limit}",
+                    control::row_text(sup.inner.lqr.gain()),
+                    catch_text(&region),
                 );
+                if let Some((line, impossible)) = control::feasibility_text(model, &u_max) {
+                    text.push('\n');
+                    if impossible {
+                        text.push_str("warning: ");
+                    }
+                    text.push_str(&line);
+                }
                 (Law::SwingUp(Box::new(sup)), Some(text))
             }
         })
@@ -71,6 +111,7 @@ where
         match self {
             Law::Constant(u) => *u,
             Law::Lqr(c) => c.control(t, q, qd),
+            Law::SampledLqr(c) => c.control(t, q, qd),
             Law::SwingUp(c) => c.control(t, q, qd),
         }
     }
@@ -80,18 +121,23 @@ where
     pub fn outcome(&self, largest_input: f64) -> String {
         let mut text = format!("largest |u| applied: {largest_input:.6} (N·m or V)");
         match self {
-            Law::SwingUp(sup) => text.push_str(&match sup.balancing_since() {
+            Law::SwingUp(sup) => text.push_str(&match sup.inner.balancing_since() {
                 Some(t) => format!(
                     "\nbalancing since t = {t:.3} s ({} mode switches)",
-                    sup.switches()
+                    sup.inner.switches()
                 ),
                 None => format!(
                     "\nnot balancing at the end ({} mode switches)",
-                    sup.switches()
+                    sup.inner.switches()
                 ),
             }),
             Law::Lqr(c) => {
                 if let Some(e) = c.inner.left_region() {
+                    text.push_str(&format!("\nthe LQR lost the state: {e}"));
+                }
+            }
+            Law::SampledLqr(c) => {
+                if let Some(e) = c.inner.inner.left_region() {
                     text.push_str(&format!("\nthe LQR lost the state: {e}"));
                 }
             }
@@ -104,7 +150,23 @@ where
     pub fn no_input_reason(&self) -> Option<String> {
         match self {
             Law::Lqr(c) => c.inner.left_region().map(|e| e.to_string()),
+            Law::SampledLqr(c) => c.inner.inner.left_region().map(|e| e.to_string()),
             _ => None,
         }
     }
+}
+
+/// How the catch region was obtained, for the description of a swing-up.
+pub fn catch_text(region: &CatchRegion) -> String {
+    format!(
+        "catch at x'Sx <= {:.4e} (the largest level <= c* = {:.4e}, on which |Kx| <= the limit, \
+         shrunk {} times by 0.8 until one sample of the nonlinear model decreases x'Sx at all {} \
+         checked points of the level set; worst ratio {:.6}), release above {} times that",
+        region.level,
+        region.unsaturated,
+        region.shrinks,
+        region.points,
+        region.worst_ratio,
+        furuta::control::RELEASE_FACTOR
+    )
 }

@@ -52,7 +52,7 @@ impl furuta::interpreted::Visitor for Interpreted {
 
     fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.0.run_model(self.1, model)
     }
@@ -187,7 +187,7 @@ impl Visitor for Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.run_model(name, base)
     }
@@ -201,7 +201,7 @@ impl Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let mut model = base;
         let mut notes = Vec::new();
@@ -222,6 +222,7 @@ impl Sim {
             u,
             self.u_max.as_deref(),
             &self.weights,
+            self.digital.as_ref(),
         )?;
         let torqued =
             dissipative::<M, NQ, NU>() || self.controller.is_some() || u.iter().any(|&x| x != 0.0);
