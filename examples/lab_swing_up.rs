@@ -17,7 +17,6 @@ use furuta::estimate::DEFAULT_Q_NOISE;
 use furuta::integrate::{FixedStep, Rk4};
 use furuta::models::Lab;
 use furuta::nalgebra::SVector;
-use furuta::Model;
 
 /// What a run did.
 struct Outcome {

@@ -138,9 +138,8 @@ fn estimate_reads_simulates_recording_and_beats_the_filtered_difference() {
     let truth = true_rates(&columns(&run), &est["t"]);
     assert_eq!(est["t"].len(), 1001);
     for l in 1..=2 {
-        for k in 0..est["t"].len() {
-            let (a, b) = (est[&format!("q{l}_1")][k], est[&format!("q{l}_2")][k]);
-            assert!((a.hypot(b) - 1.0).abs() < 1e-12);
+        for (a, b) in est[&format!("q{l}_1")].iter().zip(&est[&format!("q{l}_2")]) {
+            assert!((a.hypot(*b) - 1.0).abs() < 1e-12);
         }
     }
     // Past the first 0.2 s, where both start from rest.

@@ -308,7 +308,7 @@ impl Sim {
         effort: &Effort,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let method = self.schedule.method;
         match result {
