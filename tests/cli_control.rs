@@ -469,3 +469,278 @@ fn the_default_limit_of_a_motor_input_is_a_voltage() {
         "{err}"
     );
 }
+
+/// The rows of a run's CSV with its header.
+fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let header = text.lines().next().unwrap().split(',').map(String::from);
+    (header.collect(), rows(path))
+}
+
+/// `balancing since t = T s (N mode switches)` of a swing-up summary.
+fn balancing_since(err: &str) -> (f64, usize) {
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("balancing since t = "))
+        .unwrap_or_else(|| panic!("not balancing: {err}"));
+    let rest = &line["balancing since t = ".len()..];
+    let (t, rest) = rest.split_once(" s (").unwrap();
+    let switches = rest.split_once(' ').unwrap().0;
+    (t.parse().unwrap(), switches.parse().unwrap())
+}
+
+#[test]
+fn the_lab_rig_is_swung_up_from_encoders_at_500_hz() {
+    // The light-damping goal through the command line: 10 V, 500 Hz, 2048-count encoders,
+    // the state from the extended Kalman filter (the default observer).
+    let out = temp("lab-digital.csv");
+    let a: f64 = 0.05;
+    let q0 = format!("1,0,{},{}", a.sin(), -a.cos());
+    let o = furuta(&[
+        "simulate",
+        "lab",
+        "--params",
+        "b1=2.7e-4,b2=5e-5",
+        "--q0",
+        &q0,
+        "--qdot0",
+        "0,0,0,0",
+        "--integrator",
+        "rk4",
+        "--dt",
+        "5e-4",
+        "--t-end",
+        "8",
+        "--controller",
+        "swing-up",
+        "--u-max",
+        "10",
+        "--rate",
+        "500",
+        "--encoder-counts",
+        "2048",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("sampled at 500 Hz (zero-order hold), reading 2048-count encoders"),
+        "{err}"
+    );
+    assert!(err.contains("Kalman"), "{err}");
+    let (since, switches) = balancing_since(&err);
+    assert!(since <= 6.0 && switches <= 3, "{since} s, {switches} switches");
+    let (header, rows) = table(&out);
+    let vertical = header.iter().position(|h| h == "q2_2").unwrap();
+    let volts = header.iter().position(|h| h == "V").expect("an input column V");
+    let tilt = |r: &Vec<f64>| (r[vertical].clamp(-1.0, 1.0)).acos();
+    let worst = rows
+        .iter()
+        .filter(|r| r[0] >= 6.0)
+        .map(tilt)
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.01, "tilt {worst} after 6 s");
+    let largest = rows.iter().map(|r| r[volts].abs()).fold(0.0, f64::max);
+    assert!(largest <= 10.0 + 1e-12 && largest > 9.0, "largest |V| {largest}");
+    // Held between samples: the input changes only at multiples of 2 ms.
+    for w in rows.windows(2) {
+        if w[1][volts] != w[0][volts] {
+            let k = w[1][0] / 2e-3;
+            assert!((k - k.round()).abs() < 1e-6, "the input changed at t = {}", w[1][0]);
+        }
+    }
+}
+
+#[test]
+fn a_sampled_lqr_with_a_delay_balances_from_encoders() {
+    // The LQR designed in discrete time for 200 Hz, one sample of delay, 4096-count encoders
+    // through the filtered difference; from a 0.3 rad tilt.
+    let out = temp("dlqr.csv");
+    let t: f64 = 0.3;
+    let q0 = format!("1,0,{},{}", t.sin(), t.cos());
+    for observer in ["kalman", "difference"] {
+        let o = furuta(&[
+            "simulate",
+            "conventional",
+            "--q0",
+            &q0,
+            "--qdot0",
+            "0,0,0,0",
+            "--integrator",
+            "rk4",
+            "--dt",
+            "1e-3",
+            "--t-end",
+            "10",
+            "--controller",
+            "lqr",
+            "--rate",
+            "200",
+            "--delay",
+            "--encoder-counts",
+            "4096",
+            "--observer",
+            observer,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = stderr(&o);
+        assert!(o.status.success(), "{err}");
+        assert!(err.contains("discrete"), "{err}");
+        assert!(
+            err.contains("sampled at 200 Hz (zero-order hold, one-sample delay)"),
+            "{err}"
+        );
+        let rows = rows(&out);
+        let tilt = |r: &Vec<f64>| r[4].clamp(-1.0, 1.0).acos();
+        let last = rows.iter().filter(|r| r[0] >= 8.0).map(tilt).fold(0.0, f64::max);
+        assert!(last < 5e-3, "{observer}: tilt {last} over the last 2 s");
+        assert!(rows.iter().all(|r| tilt(r) < 0.6), "{observer}: it fell");
+    }
+}
+
+#[test]
+fn digital_loop_flag_errors() {
+    let base = [
+        "simulate",
+        "conventional",
+        "--q0",
+        "1,0,0,1",
+        "--qdot0",
+        "0,0,0,0",
+        "--integrator",
+        "rk4",
+        "--dt",
+        "1e-3",
+        "--steps",
+        "10",
+    ];
+    let run = |extra: &[&str], needle: &str| {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        assert_error(&args, 2, needle);
+    };
+    let lqr = ["--controller", "lqr"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        lqr.iter().chain(extra).copied().collect()
+    };
+    run(&with(&["--rate", "0"]), "--rate 0: the sample rate must be positive");
+    run(&with(&["--rate", "-500"]), "--rate -500");
+    run(&with(&["--rate", "inf"]), "positive and finite");
+    run(&with(&["--rate", "300"]), "whole number of steps of --dt");
+    run(
+        &with(&["--rate", "500", "--encoder-counts", "3"]),
+        "--encoder-counts 3: an encoder needs at least 4 counts",
+    );
+    run(
+        &with(&["--rate", "500", "--encoder-counts", "-2048"]),
+        "--encoder-counts -2048",
+    );
+    run(&with(&["--encoder-counts", "2048"]), "--encoder-counts needs --rate");
+    run(&with(&["--delay"]), "--delay needs --rate");
+    run(&["--rate", "500", "--delay"], "--delay needs --controller");
+    run(&["--rate", "500"], "--rate needs --controller");
+    run(&with(&["--rate", "500", "--observer", "kalman"]), "--observer needs --encoder-counts");
+    run(
+        &with(&["--rate", "500", "--encoder-counts", "2048", "--q-noise", "-1"]),
+        "--q-noise -1: the process noise density must be finite and >= 0",
+    );
+    run(
+        &with(&[
+            "--rate",
+            "500",
+            "--encoder-counts",
+            "2048",
+            "--observer",
+            "difference",
+            "--q-noise",
+            "1",
+        ]),
+        "--observer difference takes none",
+    );
+    run(
+        &with(&["--rate", "500", "--encoder-counts", "2048", "--observer", "luenberger"]),
+        "luenberger",
+    );
+    // An adaptive integrator has no fixed sample instants.
+    let adaptive: Vec<&str> = [
+        "simulate",
+        "conventional",
+        "--q0",
+        "1,0,0,1",
+        "--qdot0",
+        "0,0,0,0",
+        "--integrator",
+        "dopri",
+        "--dt",
+        "1e-3",
+        "--steps",
+        "10",
+        "--controller",
+        "lqr",
+        "--rate",
+        "500",
+    ]
+    .to_vec();
+    assert_error(&adaptive, 2, "fixed-step integrator");
+    // The same checks in basin.
+    let basin = ["basin", "lab", "--controller", "lqr", "--grid", "3"];
+    let run = |extra: &[&str], needle: &str| {
+        let args: Vec<&str> = basin.iter().chain(extra).copied().collect();
+        assert_error(&args, 2, needle);
+    };
+    run(&["--rate", "0"], "--rate 0");
+    run(&["--rate", "300"], "whole number of steps of --dt");
+    run(&["--rate", "500", "--encoder-counts", "2"], "--encoder-counts 2");
+    run(&["--encoder-counts", "2048"], "--encoder-counts needs --rate");
+}
+
+#[test]
+fn the_basin_of_the_sampled_lab_loop() {
+    // The lab rig's LQR at 500 Hz from 2048-count encoders, against the continuous one from exact
+    // states: the sampled loop catches the upright state and a neighbourhood, and the continuous
+    // loop catches at least every cell the sampled one does on this small grid minus a few on the
+    // edge (sampling and quantization shrink the basin; they do not grow it much).
+    let (sampled, exact) = (temp("lab-basin-digital.csv"), temp("lab-basin-exact.csv"));
+    let common = [
+        "basin",
+        "lab",
+        "--controller",
+        "lqr",
+        "--params",
+        "b1=2.7e-4,b2=5e-5",
+        "--u-max",
+        "10",
+        "--grid",
+        "5",
+        "--t-end",
+        "3",
+        "--dt",
+        "5e-4",
+    ];
+    let digital = ["--rate", "500", "--encoder-counts", "2048"];
+    for (out, extra) in [(&sampled, &digital[..]), (&exact, &[][..])] {
+        let mut args: Vec<&str> = common.to_vec();
+        args.extend(extra);
+        args.extend(["--out", out.to_str().unwrap()]);
+        let o = furuta(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        if !extra.is_empty() {
+            assert!(stderr(&o).contains("500 Hz"), "{}", stderr(&o));
+        }
+    }
+    let caught = |p: &std::path::Path| -> Vec<bool> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap() == "1")
+            .collect()
+    };
+    let (s, e) = (caught(&sampled), caught(&exact));
+    assert_eq!(s.len(), 25);
+    assert!(s[12], "the centre (upright at rest) is caught");
+    let only_sampled = s.iter().zip(&e).filter(|(s, e)| **s && !**e).count();
+    assert!(only_sampled <= 2, "{only_sampled} cells caught only sampled");
+    assert!(s.iter().filter(|c| **c).count() >= 3, "{s:?}");
+}

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, SVector};
 
-use super::catch::{catch_region, CatchRegion};
+use super::catch::{catch_region, CatchRegion, RELEASE_FACTOR};
 use super::local_lqr::LocalLqr;
 use super::sampled::{Observer, SampledLoop, Sensing};
 use super::supervisor::Supervisor;
@@ -12,10 +12,6 @@ use super::swing_up::EnergySwingUp;
 use super::ControlError;
 use crate::analysis::Equilibrium;
 use crate::model::Model;
-
-/// The release level of [`digital_swing_up`], in units of the catch region's level: the
-/// supervisor lets go only when the cost is four times what it caught at.
-pub const RELEASE_FACTOR: f64 = 4.0;
 
 /// The controller [`digital_swing_up`] builds.
 pub type DigitalSwingUp<M, const NQ: usize, const NU: usize> =

@@ -35,9 +35,9 @@ mod sampled;
 mod supervisor;
 mod swing_up;
 
-pub use catch::{catch_region, CatchRegion, CATCH_POINTS};
+pub use catch::{catch_region, CatchRegion, CATCH_HORIZON, CATCH_POINTS, RELEASE_FACTOR};
 pub use controller::{saturate, Controller, Saturated, ZeroOrderHold};
-pub use digital::{digital_swing_up, DigitalDesign, DigitalSwingUp, RELEASE_FACTOR};
+pub use digital::{digital_swing_up, DigitalDesign, DigitalSwingUp};
 pub use discrete::{dare, discretize, dlqr};
 pub use feasibility::{feasibility, smallest_limit, tilted_hanging, Feasibility};
 pub use local_lqr::LocalLqr;

@@ -76,9 +76,9 @@ where
 {
     /// The swing-up of `model` towards the upright configuration `upright`, limited to `±u_max`.
     ///
-    /// Defaults: gains `k_j = 4 a_j / ΔU`, with `ΔU = U(upright) − U(hanging)` (hanging: the
+    /// Defaults: gains `k_j = 6 a_j / ΔU`, with `ΔU = U(upright) − U(hanging)` (hanging: the
     /// unactuated links flipped) and `a_j` the turned link's angular acceleration under the full
-    /// torque at rest hanging, so the commanded acceleration reaches `a_j` at a quarter of the
+    /// torque at rest hanging, so the commanded acceleration reaches `a_j` at a sixth of the
     /// gap; an energy margin of `0.03 ΔU`; damping of the turned links' rates at a tenth of the
     /// fastest natural frequency of the hanging configuration (it keeps the arm slow enough to be
     /// caught). These were chosen by simulation of the shipped pendulums (docs/control.md).
@@ -148,9 +148,9 @@ where
         swing.gain = SVector::<f64, NU>::from_fn(|j, _| {
             let a_ref = (u_max[j] * accel[(j, j)]).abs();
             if a_ref > 0.0 {
-                4.0 * a_ref / gap
+                6.0 * a_ref / gap
             } else {
-                4.0 * u_max[j] / gap
+                6.0 * u_max[j] / gap
             }
         });
         // Damping: a tenth of the fastest natural frequency of the hanging configuration.

@@ -158,15 +158,23 @@ where
 
 /// How the catch region was obtained, for the description of a swing-up.
 pub fn catch_text(region: &CatchRegion) -> String {
+    let search = if region.grows > 0 {
+        format!("grown {} times by 2^(1/4)", region.grows)
+    } else {
+        format!("shrunk {} times by 0.8", region.shrinks)
+    };
     format!(
-        "catch at x'Sx <= {:.4e} (the largest level <= c* = {:.4e}, on which |Kx| <= the limit, \
-         shrunk {} times by 0.8 until one sample of the nonlinear model decreases x'Sx at all {} \
-         checked points of the level set; worst ratio {:.6}), release above {} times that",
+        "catch at x'Sx <= {:.4e} (c* = {:.4e}, on which |Kx| <= the limit, {search} while from \
+         each of {} points of every level set the nonlinear sampled loop, saturated, brings x'Sx \
+         below its start within {} samples (took at most {}, worst ratio {:.6}, peak {:.3} times \
+         the start) and never to the release level), release above {} times that",
         region.level,
         region.unsaturated,
-        region.shrinks,
         region.points,
+        furuta::control::CATCH_HORIZON,
+        region.samples,
         region.worst_ratio,
+        region.excursion,
         furuta::control::RELEASE_FACTOR
     )
 }
