@@ -23,8 +23,28 @@
 pub use furuta_core::*;
 pub use furuta_models as models;
 
+pub mod fmu;
 #[cfg(feature = "interpret")]
 pub mod interpreted;
+
+/// The message of a caught panic's payload (from `std::panic::catch_unwind`), for the
+/// boundaries that turn a panic into an error instead of unwinding into foreign code: the
+/// FMU's C interface and the Python module. Pass the payload itself (`&*payload`), not the box.
+///
+/// ```
+/// let payload = std::panic::catch_unwind(|| panic!("at {}", 3)).unwrap_err();
+/// assert_eq!(furuta::panic_message(&*payload), "at 3");
+/// ```
+#[must_use]
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".to_string()
+    }
+}
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]

@@ -52,7 +52,30 @@ class Lqr:
     def __call__(self, q: ArrayLike, qdot: ArrayLike) -> FloatArray:
         """`u` for one state (`(nu,)`) or a batch (`(rows, nu)`)."""
 
-Controller = Union[Lqr, Callable[[float, FloatArray, FloatArray], ArrayLike]]
+class SwingUp:
+    """furuta's digital swing-up controller (`Model.swing_up`): one call per sample."""
+
+    @property
+    def catch_level(self) -> float: ...
+    @property
+    def unsaturated_level(self) -> float: ...
+    @property
+    def feasible(self) -> bool: ...
+    @property
+    def energy_shortfall(self) -> float: ...
+    @property
+    def rate(self) -> float: ...
+    @property
+    def u_max(self) -> float: ...
+    @property
+    def mode(self) -> str: ...
+    @property
+    def switches(self) -> int: ...
+    def reset(self) -> None: ...
+    def __call__(self, q: ArrayLike, qdot: Optional[ArrayLike] = None) -> FloatArray:
+        """The input to hold until the next sample."""
+
+Controller = Union[Lqr, SwingUp, Callable[[float, FloatArray, FloatArray], ArrayLike]]
 
 class Model:
     """A shipped model with its parameter values; pickles by name and parameters."""
@@ -97,6 +120,15 @@ class Model:
         R: Optional[ArrayLike] = None,
         at: Union[str, ArrayLike, None] = None,
     ) -> Lqr: ...
+    def swing_up(
+        self,
+        u_max: float,
+        rate: float,
+        delay: bool = False,
+        encoder_counts: Optional[int] = None,
+        observer: str = "kalman",
+        q_noise: Optional[float] = None,
+    ) -> SwingUp: ...
     def simulate(
         self,
         q0: ArrayLike,
@@ -111,6 +143,30 @@ class Model:
         tol: float = 1e-10,
     ) -> Dict[str, Any]:
         """`t`, `q`, `qdot`, `energy`, `diagnostics`, `notes`."""
+    def estimator(
+        self,
+        rate: float,
+        encoder_counts: int,
+        q_noise: Optional[ArrayLike] = None,
+        direction_noise: float = 0.01,
+        initial_rate_std: float = 1.0,
+        substeps: int = 1,
+    ) -> "Estimator":
+        """An extended Kalman filter on the manifold: an encoder on every S¹ link, a direction on every S² link."""
     def __reduce__(self) -> Tuple[Callable[..., "Model"], Tuple[str, Dict[str, float]]]: ...
 
-def _panic_for_test(message: str) -> None: ...
+class Estimator:
+    """An extended Kalman filter on the manifold for a model's rig (see `Model.estimator`)."""
+
+    def update(self, measurement: ArrayLike, u: Optional[ArrayLike] = None) -> Tuple[FloatArray, FloatArray]:
+        """One sample: `u` the input applied since the previous sample; returns `(q, qdot)`."""
+    def filter(self, measurements: ArrayLike, inputs: ArrayLike) -> Dict[str, FloatArray]:
+        """A whole recording with a fresh filter: `q`, `qdot`, `std`, `nis`."""
+    def reset(self) -> None: ...
+    @property
+    def std(self) -> Optional[FloatArray]: ...
+    @property
+    def measured(self) -> int: ...
+
+def filtered_difference(angles: ArrayLike, rate: float, cutoff: float) -> FloatArray:
+    """The first-order filtered difference of each column of `angles`."""

@@ -162,7 +162,7 @@ pub struct Jacobians<T, const NQ: usize, const NU: usize> {
 /// unchecked, zero-cost fast path (straight-line arithmetic, no branches, no allocation). Code
 /// that takes states or parameters from outside goes through the checked entry points of
 /// [`crate::state`] ([`State`](crate::state::State)'s constructors,
-/// [`checked_forward_dynamics`](crate::state::checked_forward_dynamics)) or the integrators,
+/// [`crate::state::checked_forward_dynamics`]) or the integrators,
 /// which validate once and then call these methods.
 ///
 /// ```
@@ -202,6 +202,9 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
     const PARAMETERS: &'static [ParameterInfo];
     /// Input names in input order: the torques, then the motors' voltages.
     const TORQUES: &'static [&'static str];
+    /// The unit of each input, in the order of [`TORQUES`](Model::TORQUES): `"N m"` for a
+    /// torque, `"V"` for a motor's voltage (empty when not known, e.g. an interpreted model).
+    const INPUT_UNITS: &'static [&'static str] = &[];
     /// Point-mass names in declaration order (the order of [`mass_positions`](Model::mass_positions)).
     const MASSES: &'static [&'static str];
     /// Derived forms as text.
@@ -295,6 +298,12 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
         qd: &SVector<Self::Scalar, NQ>,
         input: &SVector<Self::Scalar, NU>,
     ) -> SMatrix<Self::Scalar, NQ, NQ>;
+    /// The input matrix `G(q) = ∂τ/∂u` of [`generalized_force`](Model::generalized_force),
+    /// which is affine in the inputs: `τ(q, q̇, u) = τ₀(q, q̇) + G(q) u`. Column `j` is the
+    /// generalized force of a unit of input `j`: `S q_i` for a torque on S¹ link `i`,
+    /// `kt / Rm · S q_i` for a motor voltage (the back-EMF and friction are in `τ₀`). Generated
+    /// from the same polynomials as `τ`.
+    fn input_matrix(&self, q: &SVector<Self::Scalar, NQ>) -> SMatrix<Self::Scalar, NQ, NU>;
     /// Residual of the equations of motion (zero exactly on solutions).
     fn residual(
         &self,

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use furuta::control::{Controller, LocalLqr, Saturated};
+use furuta::control::{Controller, LocalLqr, SampledLoop, Saturated};
 use furuta::integrate::{Integrator, Lgvi, Rk4};
 use furuta::models::Visitor;
 use furuta::nalgebra::DVector;
@@ -19,8 +19,10 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use super::control::{self, At, Weights};
-use super::flags::{create, numbers, AtArg, LimitArg, Params, ParamsArg, WeightArgs};
+use super::digital::{Digital, LoopArgs};
+use super::flags::{AtArg, LimitArg, Params, ParamsArg, WeightArgs};
 use super::plot::{self, DrawResult, Figure, ImageFormat};
+use super::values::{create, numbers};
 use super::{unknown_model, Failure};
 
 /// A state is settled when every entry of its local state `x = (ξ, ξ̇)` is within this.
@@ -91,6 +93,10 @@ pub struct BasinArgs {
     pub weights: WeightArgs,
     #[command(flatten)]
     pub params: ParamsArg,
+    /// The controller's digital loop: with --rate the LQR is designed in discrete time and runs
+    /// sampled, reading exact states or --encoder-counts encoders through --observer.
+    #[command(flatten)]
+    pub digital: LoopArgs,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -124,6 +130,7 @@ struct Job {
     dt: f64,
     method: BasinIntegrator,
     u_max: Option<String>,
+    digital: Option<Digital>,
     threads: usize,
     csv: Box<dyn Write>,
     csv_to_stdout: bool,
@@ -183,6 +190,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         Some(path) => Some((path.clone(), ImageFormat::of(path).map_err(Failure::Usage)?)),
         None => None,
     };
+    let digital = Digital::parse(&args.digital, true, false, args.dt, true)?;
     let job = Job {
         at: args.at.parse()?,
         weights: args.weights.parse()?,
@@ -194,6 +202,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         dt: args.dt,
         method: args.integrator,
         u_max: args.limit.u_max.clone(),
+        digital,
         threads,
         csv: Box::new(io::sink()),
         csv_to_stdout: false,
@@ -217,11 +226,32 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
     furuta::models::visit(&args.model, job).ok_or_else(|| unknown_model(&args.model))?
 }
 
+/// A controller `basin` maps: a saturated LQR, continuous or in a digital loop; its LQR gives
+/// the chart of the initial conditions, the settled test and the region it must not leave.
+trait BasinLaw<const NQ: usize, const NU: usize>: Controller<NQ, NU> + Clone + Send {
+    /// The LQR inside.
+    fn lqr(&self) -> &LocalLqr<NQ, NU>;
+}
+
+impl<const NQ: usize, const NU: usize> BasinLaw<NQ, NU> for Saturated<LocalLqr<NQ, NU>, NU> {
+    fn lqr(&self) -> &LocalLqr<NQ, NU> {
+        &self.inner
+    }
+}
+
+impl<const NQ: usize, const NU: usize> BasinLaw<NQ, NU>
+    for SampledLoop<Saturated<LocalLqr<NQ, NU>, NU>, NQ, NU>
+{
+    fn lqr(&self) -> &LocalLqr<NQ, NU> {
+        &self.inner.inner
+    }
+}
+
 /// Runs one initial condition: `x(0)` with `x[i] = a`, `x[j] = b`.
 #[allow(clippy::too_many_arguments)]
-fn run_cell<M, const NQ: usize, const NU: usize>(
+fn run_cell<M, L, const NQ: usize, const NU: usize>(
     model: &M,
-    law: &Saturated<LocalLqr<NQ, NU>, NU>,
+    law: &L,
     dim: usize,
     (i, j): (usize, usize),
     (a, b): (f64, f64),
@@ -230,9 +260,10 @@ fn run_cell<M, const NQ: usize, const NU: usize>(
 ) -> Cell
 where
     M: Model<NQ, NU, Scalar = f64>,
+    L: BasinLaw<NQ, NU>,
 {
     law.reset();
-    let lqr = &law.inner;
+    let lqr = law.lqr();
     let mut x = DVector::<f64>::zeros(2 * dim);
     x[i] = a;
     x[j] = b;
@@ -319,24 +350,17 @@ fn stop_level<const NQ: usize, const NU: usize>(
     level
 }
 
-impl Visitor for Job {
-    type Output = Result<(), Failure>;
+/// The plane a basin is drawn over: the two varied entries of `x(0)` (indices into the state
+/// names) and their ranges.
+struct Plane {
+    axes: (usize, usize),
+    ranges: ((f64, f64), (f64, f64)),
+}
 
-    fn visit<M, const NQ: usize, const NU: usize>(
-        mut self,
-        name: &'static str,
-        base: M,
-    ) -> Result<(), Failure>
-    where
-        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
-    {
-        let mut model = base;
-        self.params.apply(&mut model, name)?;
-        let (u_max, default_limit) = control::torque_limit(&model, name, self.u_max.as_deref())?;
-        let (_, lqr) = control::design(&model, name, &self.at, &self.weights)?;
-        let coords = lqr.coords();
-        let dim = coords.len();
-        let names = control::state_names(&coords);
+impl Job {
+    /// The plane of `--over` and `--range` (defaults: the last angle and its rate), checked
+    /// against the state names of the controller.
+    fn plane(&self, name: &str, names: &[String], dim: usize) -> Result<Plane, Failure> {
         let pick = |n: &str| {
             names.iter().position(|x| x == n).ok_or_else(|| {
                 Failure::Usage(format!(
@@ -363,11 +387,29 @@ impl Visitor for Job {
                 )));
             }
         }
-        let n = self.grid;
-        let value = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / (n - 1) as f64;
-        let stop = stop_level(&lqr, &u_max);
-        let law = Saturated::new(lqr, u_max);
+        Ok(Plane {
+            axes: (i, j),
+            ranges: (r1, r2),
+        })
+    }
 
+    /// Runs every initial condition of the grid over `plane` on `self.threads` threads, with a
+    /// progress bar; the cells in row-major order and the seconds taken.
+    fn sweep<M, L, const NQ: usize, const NU: usize>(
+        &self,
+        model: &M,
+        law: &L,
+        dim: usize,
+        plane: &Plane,
+        stop: f64,
+    ) -> Result<(Vec<Cell>, f64), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync,
+        L: BasinLaw<NQ, NU>,
+    {
+        let n = self.grid;
+        let (r1, r2) = plane.ranges;
+        let value = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * k as f64 / (n - 1) as f64;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads)
             .build()
@@ -379,6 +421,8 @@ impl Visitor for Job {
             bar.set_style(style);
         }
         let template = Mutex::new(law.clone());
+        // The run settings by value: the job holds the CSV writer, which threads cannot share.
+        let run = (self.t_end, self.dt, self.method);
         let start = Instant::now();
         let cells: Vec<Cell> = pool.install(|| {
             (0..n * n)
@@ -393,12 +437,12 @@ impl Visitor for Job {
                     |law, k| {
                         let (row, col) = (k / n, k % n);
                         let cell = run_cell(
-                            &model,
+                            model,
                             law,
                             dim,
-                            (i, j),
+                            plane.axes,
                             (value(r1, col), value(r2, row)),
-                            (self.t_end, self.dt, self.method),
+                            run,
                             stop,
                         );
                         bar.inc(1);
@@ -409,7 +453,11 @@ impl Visitor for Job {
         });
         let elapsed = start.elapsed().as_secs_f64();
         bar.finish_and_clear();
+        Ok((cells, elapsed))
+    }
 
+    /// Writes the cells as CSV (`x name, y name, caught, t_settle`).
+    fn write_csv(&mut self, names: (&str, &str), cells: &[Cell]) -> Result<(), Failure> {
         let to_stdout = self.csv_to_stdout;
         let csv_failure = move |e: io::Error| {
             if to_stdout {
@@ -419,8 +467,8 @@ impl Visitor for Job {
             }
         };
         let mut write = || -> io::Result<()> {
-            writeln!(self.csv, "{},{},caught,t_settle", names[i], names[j])?;
-            for c in &cells {
+            writeln!(self.csv, "{},{},caught,t_settle", names.0, names.1)?;
+            for c in cells {
                 let settle = c.settle.map(|t| format!("{t:?}")).unwrap_or_default();
                 writeln!(
                     self.csv,
@@ -432,23 +480,83 @@ impl Visitor for Job {
             }
             self.csv.flush()
         };
-        write().map_err(csv_failure)?;
+        write().map_err(csv_failure)
+    }
+}
+
+impl Visitor for Job {
+    type Output = Result<(), Failure>;
+
+    fn visit<M, const NQ: usize, const NU: usize>(
+        mut self,
+        name: &'static str,
+        base: M,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+    {
+        let mut model = base;
+        self.params.apply(&mut model, name)?;
+        let (u_max, default_limit) = control::torque_limit(&model, name, self.u_max.as_deref())?;
+        let (_, lqr) = control::design(&model, name, &self.at, &self.weights)?;
+        let coords = lqr.coords();
+        let dim = coords.len();
+        let names = control::state_names(&coords);
+        let plane = self.plane(name, &names, dim)?;
+        let (i, j) = plane.axes;
+        let n = self.grid;
+        let (cells, elapsed, gain) = match self.digital {
+            None => {
+                let stop = stop_level(&lqr, &u_max);
+                let law = Saturated::new(lqr, u_max);
+                let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+                (cells, elapsed, law.inner.gain().clone())
+            }
+            Some(d) => {
+                let looped = control::Loop {
+                    period: d.sampling.period,
+                    sensing: d.sensing,
+                    delay: d.delay,
+                };
+                let law =
+                    control::sampled_lqr(&model, name, &self.at, &self.weights, u_max, looped)?;
+                let stop = stop_level(&law.inner.inner, &u_max);
+                let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
+                (cells, elapsed, law.inner.inner.gain().clone())
+            }
+        };
+        self.write_csv((&names[i], &names[j]), &cells)?;
+        let sampled = self
+            .digital
+            .map(|d| format!(", {}", d.describe()))
+            .unwrap_or_default();
 
         if let Some((path, format)) = &self.plot {
             let data = HeatMap {
                 title: format!(
-                    "{name}: LQR at {}, |u| <= {}",
+                    "{name}: LQR at {}, |u| <= {}{}",
                     self.at.describe(),
                     u_max
                         .iter()
                         .map(|x| format!("{x:.4}"))
                         .collect::<Vec<_>>()
-                        .join(",")
+                        .join(","),
+                    self.digital
+                        .map(|d| format!(
+                            ", {} Hz{}",
+                            1.0 / d.sampling.period,
+                            match d.sensing {
+                                furuta::control::Sensing::Encoders { counts, .. } =>
+                                    format!(", {counts} counts"),
+                                _ => String::new(),
+                            }
+                        ))
+                        .unwrap_or_default()
                 ),
                 x_name: names[i].clone(),
                 y_name: names[j].clone(),
-                x_range: r1,
-                y_range: r2,
+                x_range: plane.ranges.0,
+                y_range: plane.ranges.1,
                 n,
                 cells: &cells,
                 t_end: self.t_end,
@@ -464,11 +572,11 @@ impl Visitor for Job {
         let caught = cells.iter().filter(|c| c.caught).count();
         let _ = writeln!(
             io::stderr(),
-            "{name}: LQR at {} (K = {}), torque limit {}\nbasin over {} x {}: {caught} of {} \
+            "{name}: LQR at {} (K = {}){sampled}, torque limit {}\nbasin over {} x {}: {caught} of {} \
              initial conditions caught ({:.1}%), settled to |x| <= {SETTLED} within t = {} s\n\
              {} threads, {elapsed:.3} s ({:.1} initial conditions/s)",
             self.at.describe(),
-            control::row_text(law.inner.gain()),
+            control::row_text(&gain),
             control::limit_text(&u_max, default_limit),
             names[i],
             names[j],

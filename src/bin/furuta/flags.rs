@@ -1,15 +1,13 @@
 //! Flags several subcommands share, each defined once with its check and flattened into the
 //! subcommands' arguments (`#[command(flatten)]`): `--params` (simulate, lqr, basin, linearize,
-//! animate), the LQR weights `--q`/`--r` and the input limit `--u-max` (simulate, lqr, basin);
-//! and the list readers behind them.
-
-use std::fs::File;
-use std::path::Path;
+//! animate), the LQR weights `--q`/`--r` and the input limit `--u-max` (simulate, lqr, basin).
+//! The readers of their values are in `values`.
 
 use clap::Args;
 use furuta::Model;
 
 use super::control::{At, Weights};
+use super::values::parameter_list;
 use super::{state, Failure};
 
 /// `--params NAME=VALUE,...`.
@@ -128,52 +126,4 @@ pub struct LimitArg {
     /// between the inverted and the hanging equilibrium).
     #[arg(long, value_name = "U,...")]
     pub u_max: Option<String>,
-}
-
-/// A comma-separated list of finite numbers, the value of `--flag`.
-pub fn numbers(flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
-    text.split(',')
-        .map(|s| {
-            let s = s.trim();
-            match s.parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(x),
-                _ => Err(Failure::Usage(format!(
-                    "--{flag} {text}: '{s}' is not a finite number"
-                ))),
-            }
-        })
-        .collect()
-}
-
-/// `NAME=VALUE,...`, the value of `--params`.
-pub fn parameter_list(text: &str) -> Result<Vec<(String, f64)>, Failure> {
-    text.split(',')
-        .map(|item| {
-            let Some((name, value)) = item.split_once('=') else {
-                return Err(Failure::Usage(format!(
-                    "--params {text}: '{item}' is not NAME=VALUE"
-                )));
-            };
-            let (name, value) = (name.trim(), value.trim());
-            match value.parse::<f64>() {
-                Ok(v) if !name.is_empty() => Ok((name.to_string(), v)),
-                Ok(_) => Err(Failure::Usage(format!(
-                    "--params {text}: '{item}' has no parameter name"
-                ))),
-                Err(_) => Err(Failure::Usage(format!(
-                    "--params {text}: '{value}' (for {name}) is not a number"
-                ))),
-            }
-        })
-        .collect()
-}
-
-/// Creates the output file of `--flag`; failing to is a usage error.
-pub fn create(flag: &str, path: &Path) -> Result<File, Failure> {
-    File::create(path).map_err(|e| {
-        Failure::Usage(format!(
-            "--{flag} {}: cannot create it: {e}",
-            path.display()
-        ))
-    })
 }

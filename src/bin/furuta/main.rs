@@ -15,10 +15,13 @@ mod basin;
 mod check;
 pub(crate) mod control;
 mod demo;
+pub(crate) mod digital;
+pub(crate) mod estimate;
 pub(crate) mod eval;
 mod excite;
 pub(crate) mod flags;
 pub(crate) mod identify;
+mod fmu;
 mod json;
 mod linearize;
 mod list;
@@ -29,6 +32,7 @@ mod show;
 pub(crate) mod simulate;
 /// The library's checks of values given as text, and the metadata of the model a command runs.
 pub(crate) mod state;
+pub(crate) mod values;
 
 use std::io::{self, Write};
 use std::process::ExitCode;
@@ -113,6 +117,10 @@ enum Command {
     /// Linearize a model at an equilibrium: one JSON object with the second-order form, the
     /// first-order matrices, eigenvalues, controllability and (with --brackets) accessibility.
     Linearize(linearize::LinearizeArgs),
+    /// Estimate the states of a recording (encoder angles and applied inputs, the CSV of
+    /// `simulate --measurements`) with the extended Kalman filter on the manifold: CSV of t, q̂,
+    /// q̂̇, the S¹ rates and the standard deviation of each local coordinate.
+    Estimate(Box<estimate::EstimateArgs>),
     /// Write a self-contained HTML page animating a run (a CSV of `simulate`) in 3-D.
     Animate(animate::AnimateArgs),
     /// Write a commented model-file skeleton, ready to edit and to `furuta check`.
@@ -124,6 +132,9 @@ enum Command {
     Identify(Box<identify::IdentifyArgs>),
     /// Write an excitation signal for a recording (CSV of t and the inputs, within ±U).
     Excite(excite::ExciteArgs),
+    /// Write an FMI 2.0 co-simulation FMU of a model (for Simulink, OpenModelica, Dymola,
+    /// FMPy): the manifold integrator inside, parameters, inputs and the state as variables.
+    Fmu(Box<fmu::FmuArgs>),
 }
 
 /// Arguments of `show`.
@@ -179,10 +190,12 @@ pub fn main() -> ExitCode {
         Command::Basin(a) => basin::run(&a),
         Command::Linearize(a) => linearize::run(&a),
         Command::Animate(a) => animate::run(&a),
+        Command::Estimate(a) => estimate::run(&a),
         Command::New(a) => new::run(&a),
         Command::Check(a) => check::run(&a),
         Command::Identify(a) => identify::run(&a),
         Command::Excite(a) => excite::run(&a),
+        Command::Fmu(a) => fmu::run(&a),
     };
     match result {
         Ok(()) | Err(Failure::Closed) => ExitCode::SUCCESS,

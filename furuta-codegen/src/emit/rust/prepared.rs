@@ -78,6 +78,7 @@ fn model_impl(ctx: &EmitCtx, t: &Target, prepared: &Ident) -> TokenStream {
             const DOF: usize = <#name<Scalar> as #m>::DOF;
             const PARAMETERS: &'static [#krate::ParameterInfo] = <#name<Scalar> as #m>::PARAMETERS;
             const TORQUES: &'static [&'static str] = <#name<Scalar> as #m>::TORQUES;
+            const INPUT_UNITS: &'static [&'static str] = <#name<Scalar> as #m>::INPUT_UNITS;
             const MASSES: &'static [&'static str] = <#name<Scalar> as #m>::MASSES;
             const DERIVED_TEXT: &'static str = <#name<Scalar> as #m>::DERIVED_TEXT;
             const DERIVED_LATEX: &'static str = <#name<Scalar> as #m>::DERIVED_LATEX;
@@ -136,6 +137,10 @@ fn model_impl(ctx: &EmitCtx, t: &Target, prepared: &Ident) -> TokenStream {
             #[inline]
             fn generalized_force_velocity_jacobian(&self, q: &#vq, qd: &#vq, input: &#vu) -> #mq {
                 <#name<Scalar> as #m>::generalized_force_velocity_jacobian(&self.model, q, qd, input)
+            }
+            #[inline]
+            fn input_matrix(&self, q: &#vq) -> #na::SMatrix<Scalar, #nq, #nu> {
+                <#name<Scalar> as #m>::input_matrix(&self.model, q)
             }
             #[inline]
             fn residual(&self, q: &#vq, qd: &#vq, qdd: &#vq, input: &#vu) -> #vq {

@@ -9,9 +9,12 @@ pub use furuta::integrate::Span;
 
 use super::super::animate;
 use super::super::control::Weights;
-use super::super::flags::{create, numbers, LimitArg, Params, ParamsArg, WeightArgs};
+use super::super::digital::{Digital, LoopArgs};
+use super::super::flags::{LimitArg, Params, ParamsArg, WeightArgs};
 use super::super::plot::{ImageFormat, PlotKind};
+use super::super::values::{create, numbers};
 use super::super::{unknown_model, Failure};
+use super::sampling::MeasurementsArg;
 
 /// The integrators `--integrator` selects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -138,6 +141,13 @@ pub struct SimulateArgs {
     pub limit: LimitArg,
     #[command(flatten)]
     pub weights: WeightArgs,
+    #[command(flatten)]
+    pub digital: LoopArgs,
+    /// Write the rig's measurements at --rate here, the CSV `furuta estimate --data` reads: t,
+    /// theta<i> (encoder angle of each S¹ link, quantized to --encoder-counts), q<i>_1..3 (the
+    /// direction of each S² link) and the applied inputs.
+    #[arg(long, value_name = "FILE.csv")]
+    pub measurements: Option<PathBuf>,
 }
 
 /// How a run is integrated: the method, its step and tolerance, and how long, with the end time
@@ -241,6 +251,11 @@ pub struct Sim {
     pub weights: Weights,
     /// `--u-file`: its path and text, and `--u-between`.
     pub u_file: Option<(String, String, super::replay::Between)>,
+    /// `--measurements` with `--rate` and `--encoder-counts`.
+    pub measurements: Option<MeasurementsArg>,
+    /// The controller's digital loop: `--controller` with `--rate` (`--encoder-counts`,
+    /// `--observer`, `--q-noise`, `--delay`).
+    pub digital: Option<Digital>,
 }
 
 impl Sim {
@@ -296,6 +311,20 @@ impl Sim {
         if let Some((path, _, _)) = &plot {
             create("plot", path)?;
         }
+        let digital = Digital::parse(
+            &args.digital,
+            args.controller.is_some(),
+            args.measurements.is_some(),
+            schedule.dt,
+            schedule.method != Method::Dopri,
+        )?;
+        let measurements = MeasurementsArg::parse(
+            args.measurements.as_ref(),
+            args.digital.rate,
+            args.digital.encoder_counts,
+            schedule.dt,
+            schedule.method != Method::Dopri,
+        )?;
         if let Some(path) = &args.animate {
             animate::check_out(path)?;
             create("animate", path)?;
@@ -315,6 +344,8 @@ impl Sim {
             u_max: args.limit.u_max.clone(),
             weights,
             u_file,
+            measurements,
+            digital,
         })
     }
 }

@@ -7,12 +7,13 @@
 pub(crate) mod args;
 mod law;
 mod replay;
+mod sampling;
 mod sink;
 mod summary;
 
 use std::cell::{Cell, RefCell};
 use std::io::{self, Write};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use furuta::integrate::{EnergyCheck, Plan, Run};
 use furuta::models::Visitor;
@@ -28,6 +29,7 @@ use super::{unknown_model, Failure};
 pub use args::SimulateArgs;
 use args::{Schedule, Sim};
 use law::Law;
+use sampling::Measurements;
 use sink::Sink;
 
 /// Runs `simulate` with `args`.
@@ -51,7 +53,7 @@ impl furuta::interpreted::Visitor for Interpreted {
 
     fn visit<M, const NQ: usize, const NU: usize>(self, model: M) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.0.run_model(self.1, model)
     }
@@ -186,7 +188,7 @@ impl Visitor for Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         self.run_model(name, base)
     }
@@ -215,6 +217,7 @@ impl Sim {
             u,
             self.u_max.as_deref(),
             &self.weights,
+            self.digital.as_ref(),
         )
     }
 
@@ -225,7 +228,7 @@ impl Sim {
         base: M,
     ) -> Result<(), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         let mut model = base;
         let mut notes = Vec::new();
@@ -239,15 +242,8 @@ impl Sim {
             &mut notes,
         )?;
         let links = state::links(M::MANIFOLDS);
-        // Friction and motors (their back-EMF) dissipate even without an input.
-        let dissipative = state::meta::<M, NQ, NU>().parameters.iter().any(|p| {
-            matches!(
-                p.kind,
-                furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
-            )
-        });
         let (law, description) = self.law(&model, name, u)?;
-        let torqued = dissipative
+        let torqued = dissipative::<M, NQ, NU>()
             || self.controller.is_some()
             || self.u_file.is_some()
             || u.iter().any(|&x| x != 0.0);
@@ -267,7 +263,8 @@ impl Sim {
             note(text);
         }
 
-        let header = sink::header(&links);
+        let torques = state::meta::<M, NQ, NU>().torques;
+        let header = sink::header(&links, torques);
         writeln!(self.csv.writer, "{}", header.join(",")).map_err(|e| self.csv.failure(e))?;
         let mut sink = Sink::new(
             &model,
@@ -279,17 +276,30 @@ impl Sim {
             animating,
             self.schedule.t_end,
         );
+        let mut measurements = self
+            .measurements
+            .take()
+            .map(|arg| Measurements::new(arg, &links, torques));
         let start = Instant::now();
+        // The input applied at a state's time (a sampled controller holds it over its period).
+        let applied_at = |t: f64, s: &State<NQ>| law.control(t, s.q(), s.qd());
         let result = self
             .schedule
             .run(&model, &s0, control_law, |t, s: &State<NQ>| {
-                sink.see::<NQ, NU>(t, s)
+                let u = applied_at(t, s);
+                sink.see::<NQ, NU>(t, s, u.as_slice());
+                if let Some(m) = &mut measurements {
+                    m.see(0.0, s.q().as_slice(), u.as_slice());
+                }
             });
         let elapsed = start.elapsed();
         if let Ok(run) = &result {
-            sink.last::<NQ, NU>(run.t, &run.state);
+            sink.last::<NQ, NU>(run.t, &run.state, applied_at(run.t, &run.state).as_slice());
         }
         let recorded = sink.close().map_err(|e| self.csv.failure(e))?;
+        if let Some(m) = measurements {
+            m.close()?;
+        }
         self.csv.writer.flush().map_err(|e| self.csv.failure(e))?;
 
         self.draw(&model, name, &links, recorded.samples.as_ref())?;
@@ -299,6 +309,28 @@ impl Sim {
                 animate::write_page(&model, name, &frames, path)?;
             }
         }
+        let effort = Effort {
+            elapsed,
+            busy: recorded.busy,
+            torqued,
+            largest_input: largest_input.get(),
+        };
+        self.report(name, &law, description.as_deref(), result, &effort)
+    }
+
+    /// Says on standard error how the run of `name` under `law` went: the law's description
+    /// and outcome, then the summary; or, for a run that stopped, why (the error returned).
+    fn report<M, const NQ: usize, const NU: usize>(
+        &self,
+        name: &str,
+        law: &Law<M, NQ, NU>,
+        description: Option<&str>,
+        result: Result<Run<NQ>, IntegrateError>,
+        effort: &Effort,
+    ) -> Result<(), Failure>
+    where
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
+    {
         let method = self.schedule.method;
         match result {
             Ok(run) => {
@@ -307,12 +339,12 @@ impl Sim {
                     method,
                     run.t,
                     &run.diagnostics,
-                    elapsed,
-                    recorded.busy,
-                    torqued,
+                    effort.elapsed,
+                    effort.busy,
+                    effort.torqued,
                 );
-                if let Some(d) = &description {
-                    text = format!("{d}\n{}\n{text}", law.outcome(largest_input.get()));
+                if let Some(d) = description {
+                    text = format!("{d}\n{}\n{text}", law.outcome(effort.largest_input));
                 }
                 let _ = writeln!(io::stderr(), "{text}");
                 Ok(())
@@ -322,4 +354,29 @@ impl Sim {
             })),
         }
     }
+}
+
+/// What a finished run cost and did, for its summary.
+struct Effort {
+    /// Wall time of the run.
+    elapsed: Duration,
+    /// The part of it spent writing the output.
+    busy: Duration,
+    /// Whether inputs, friction or motors change the energy.
+    torqued: bool,
+    /// The largest |u| applied.
+    largest_input: f64,
+}
+
+/// Whether friction or motors (their back-EMF) dissipate energy in `M` even without an input.
+fn dissipative<M, const NQ: usize, const NU: usize>() -> bool
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    state::meta::<M, NQ, NU>().parameters.iter().any(|p| {
+        matches!(
+            p.kind,
+            furuta::ParameterKind::Damping | furuta::ParameterKind::Resistance
+        )
+    })
 }
