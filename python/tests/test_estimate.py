@@ -67,6 +67,35 @@ def test_ekf_beats_the_best_filtered_difference_on_mujoco():
     assert out["std"].shape == (len(y), 4) and np.all(out["std"] > 0)
 
 
+def test_ekf_beats_the_best_filtered_difference_on_a_mujoco_swing_up():
+    """A swing-up and balance of the light-damping MuJoCo rig at 10 V by `Model.swing_up` (its own
+    observer inside), recorded; then filtered offline by a fresh estimator on the nominal model."""
+    pytest.importorskip("mujoco", reason="the MuJoCo plant needs `pip install mujoco`")
+    import mujoco_rig
+
+    light = {"b1": 2.7e-4, "b2": 5e-5}
+    model = furuta.Model("lab", **light)
+    c = model.swing_up(u_max=10.0, rate=RATE, encoder_counts=COUNTS)
+
+    def control(t, y):
+        return c(np.array([math.cos(y[0]), math.sin(y[0]), math.cos(y[1]), math.sin(y[1])]))[0]
+
+    rig = mujoco_rig.Rig(model.params, timestep=2e-4)
+    q0, qd0 = mujoco_rig.state_of((0.0, 0.05), (0.0, 0.0))
+    run = mujoco_rig.run(rig, q0, qd0, RATE, 8.0, control, counts=COUNTS)
+    y, u, true = run["y"], run["u"][:, None], _rates(run["q"], run["qdot"])
+    tilt = np.abs(np.arctan2(run["q"][:, 2], run["q"][:, 3]))
+    assert np.all(tilt[run["t"] >= 6.0] <= 0.01), "the run should end balanced"
+    best, fc = _best_difference(y, true)
+    results = {}
+    for q in (1e-3, 1e-2, 1e-1):
+        est, _ = _filtered(y, u, model=light, q_noise=q)
+        results[q] = _rmse(est, true)
+    text = ", ".join(f"q_noise {q:g}: {r:.5f} ({r / best:.4f}×)" for q, r in results.items())
+    print(f"MuJoCo lab swing-up and balance, 8 s: best filtered difference {best:.4f} rad/s at {fc:.1f} Hz; EKF {text}")
+    assert results[1e-2] <= 0.15 * best
+
+
 @pytest.mark.parametrize("scale", [0.8, 1.2])
 def test_mismatched_plant_degrades_and_process_noise_recovers(scale):
     """The plant's masses, inertias and friction off by ±20 % from the filter's model: the EKF with

@@ -9,7 +9,7 @@ use furuta::identify::excite::{Excitation, Kind};
 use furuta::models::Visitor;
 use furuta::{Model, Regressor, WithScalar};
 
-use super::flags::create;
+use super::values::create;
 use super::{state, unknown_model, Failure};
 
 /// The shapes of `--kind`.

@@ -13,7 +13,8 @@ use furuta::models::Visitor;
 use furuta::{Model, Regressor, WithScalar};
 use serde_json::{json, Map, Value};
 
-use super::flags::{parameter_list, ParamsArg};
+use super::flags::ParamsArg;
+use super::values::parameter_list;
 use super::{unknown_model, Failure};
 
 /// Arguments of `identify`.

@@ -203,7 +203,7 @@ impl Sim {
         u: SVector<f64, NU>,
     ) -> Result<(Law<M, NQ, NU>, Option<String>), Failure>
     where
-        M: Model<NQ, NU, Scalar = f64>,
+        M: Model<NQ, NU, Scalar = f64> + Send + Sync + 'static,
     {
         if let Some((path, text, between)) = &self.u_file {
             let names = state::meta::<M, NQ, NU>().torques;
