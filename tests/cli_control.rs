@@ -424,6 +424,8 @@ fn basin_errors() {
     run(&["--range", "1,0,0,1"], 2, "--range");
     run(&["--range", "-1.5,1.5,-1,1"], 2, "sine of an angle");
     run(&["--threads", "0"], 2, "--threads 0");
+    run(&["--settle", "0"], 2, "--settle 0");
+    run(&["--settle", "nan"], 2, "--settle NaN");
     run(&["--t-end", "-1"], 2, "--t-end");
     run(&["--plot", "basin.jpg"], 2, ".png or .svg");
     assert_error(&["basin", "conventional", "--grid", "3"], 2, "--controller");
@@ -713,10 +715,16 @@ fn the_basin_of_the_sampled_lab_loop() {
         "10",
         "--grid",
         "5",
+        "--range",
+        "-0.3,0.3,-3,3",
         "--t-end",
-        "3",
+        "10",
         "--dt",
         "5e-4",
+        // The encoder loop settles to a quantization limit cycle (arm rate about 0.04 rad/s),
+        // not to zero.
+        "--settle",
+        "0.05",
     ];
     let digital = ["--rate", "500", "--encoder-counts", "2048"];
     for (out, extra) in [(&sampled, &digital[..]), (&exact, &[][..])] {

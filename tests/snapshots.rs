@@ -26,7 +26,13 @@ macro_rules! model_snapshots {
                     let src = <Model>::GENERATED_RUST;
                     // The generated source is valid Rust and straight-line: no loops, no
                     // allocation, no trigonometry.
-                    for banned in ["for ", "while ", "loop {", "Vec<", "vec!", "Box<", ".sin()", ".cos()", "atan", ".sqrt()"] {
+                    // (`for ` is a loop where a formatted line begins with it; `impl … for` is not.)
+                    let mut lines = src.lines().map(str::trim_start);
+                    assert!(
+                        !lines.any(|l| l.starts_with("for ") || (l.contains(" for ") && l.contains(" in "))),
+                        "generated code contains a `for` loop"
+                    );
+                    for banned in ["while ", "loop {", "Vec<", "vec!", "Box<", ".sin()", ".cos()", "atan", ".sqrt()"] {
                         assert!(!src.contains(banned), "generated code contains `{banned}`");
                     }
                     insta::assert_snapshot!(src);

@@ -23,6 +23,9 @@ use super::riccati::{
 const DOUBLINGS: usize = 80;
 /// Hewer refinement steps at most.
 const REFINEMENTS: usize = 6;
+/// The weight `ε (1 + ‖Q‖) I` added to `Q` for a stabilizing start when the doubling on `Q`
+/// leaves a mode outside the unit circle alone.
+const REGULARIZATION: f64 = 1e-6;
 /// Relative tolerance of the PBH rank test (as for the continuous equation).
 const PBH_TOL: f64 = 1e-8;
 
@@ -141,32 +144,16 @@ pub fn dare(
     if !modes.is_empty() {
         return Err(ControlError::Unstabilizable { modes });
     }
-    let mut s = doubling(a, b, q, r)?;
-    let mut err = residual(a, b, q, r, &s).1;
-    // Hewer: (A − BK)ᵀ ΔS (A − BK) − ΔS = −Res(S), K the gain of S, while the error shrinks.
-    for _ in 0..REFINEMENTS {
-        if err <= 4.0 * f64::EPSILON {
-            break;
-        }
-        let closed = a - b * gain(a, b, r, &s);
-        let rhs = -residual(a, b, q, r, &s).0;
-        let Some(delta) = stein(&closed, &rhs) else {
-            break;
-        };
-        let mut next = &s + delta;
-        symmetrize(&mut next);
-        let next_err = residual(a, b, q, r, &next).1;
-        if next_err.is_finite() && next_err < err {
-            s = next;
-            err = next_err;
-        } else {
-            break;
-        }
+    let (mut s, mut err) = refine(a, b, q, r, doubling(a, b, q, r)?);
+    if !stabilizing(a, b, r, &s) {
+        // With modes of `A` outside the unit circle that `Q` does not see, the doubling finds a
+        // solution that leaves them alone (e.g. `S = 0` for `Q = 0`), not the stabilizing one.
+        // Its gain from a `Q` that sees every mode is stabilizing, and Newton's steps from
+        // there, on the true `Q`, stay on the stabilizing branch (Hewer).
+        let seen = q + DMatrix::<f64>::identity(n, n) * (REGULARIZATION * (1.0 + q.norm()));
+        (s, err) = refine(a, b, q, r, doubling(a, b, &seen, r)?);
     }
-    let stable = (a - b * gain(a, b, r, &s))
-        .complex_eigenvalues()
-        .iter()
-        .all(|z| z.norm() < 1.0);
+    let stable = stabilizing(a, b, r, &s);
     if !(err <= RESIDUAL_TOL && stable) {
         return Err(ControlError::NoConvergence {
             relative_residual: err,
@@ -210,6 +197,46 @@ fn residual(
         res.norm() / scale
     };
     (res, error)
+}
+
+/// Hewer's Newton steps `(A − BK)ᵀ ΔS (A − BK) − ΔS = −Res(S)`, `K` the gain of `S`, from
+/// `s` while the relative residual shrinks: the refined solution and its residual.
+fn refine(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    mut s: DMatrix<f64>,
+) -> (DMatrix<f64>, f64) {
+    let mut err = residual(a, b, q, r, &s).1;
+    for _ in 0..REFINEMENTS {
+        if err <= 4.0 * f64::EPSILON {
+            break;
+        }
+        let closed = a - b * gain(a, b, r, &s);
+        let rhs = -residual(a, b, q, r, &s).0;
+        let Some(delta) = stein(&closed, &rhs) else {
+            break;
+        };
+        let mut next = &s + delta;
+        symmetrize(&mut next);
+        let next_err = residual(a, b, q, r, &next).1;
+        if next_err.is_finite() && next_err < err {
+            s = next;
+            err = next_err;
+        } else {
+            break;
+        }
+    }
+    (s, err)
+}
+
+/// Whether the gain of `s` puts every eigenvalue of `A − BK` inside the unit circle.
+fn stabilizing(a: &DMatrix<f64>, b: &DMatrix<f64>, r: &DMatrix<f64>, s: &DMatrix<f64>) -> bool {
+    (a - b * gain(a, b, r, s))
+        .complex_eigenvalues()
+        .iter()
+        .all(|z| z.norm() < 1.0)
 }
 
 /// The structure-preserving doubling algorithm: `A₀ = A`, `G₀ = BR⁻¹Bᵀ`, `H₀ = Q`,

@@ -25,7 +25,8 @@ use super::plot::{self, DrawResult, Figure, ImageFormat};
 use super::values::{create, numbers};
 use super::{unknown_model, Failure};
 
-/// A state is settled when every entry of its local state `x = (ξ, ξ̇)` is within this.
+/// A state is settled when every entry of its local state `x = (ξ, ξ̇)` is within this
+/// (`--settle`'s default).
 pub const SETTLED: f64 = 1e-2;
 /// Runs are integrated in segments of this length [s], checked for an early stop in between.
 const SEGMENT: f64 = 0.5;
@@ -97,6 +98,11 @@ pub struct BasinArgs {
     /// sampled, reading exact states or --encoder-counts encoders through --observer.
     #[command(flatten)]
     pub digital: LoopArgs,
+    /// A run is caught when every entry of its local state x = (ξ, ξ̇) ends within this (and
+    /// never left the controller's region). An encoder-read loop settles to a limit cycle of
+    /// the quantization's size, not to zero: give it a tolerance above that cycle.
+    #[arg(long, value_name = "TOL", default_value_t = SETTLED, allow_negative_numbers = true)]
+    pub settle: f64,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -115,7 +121,7 @@ pub struct Cell {
     pub at: (f64, f64),
     /// Settled at the end of the run, never having left the controller's region.
     pub caught: bool,
-    /// The time after which `‖x‖∞ ≤ SETTLED` held to the end (caught runs only).
+    /// The time after which `‖x‖∞ ≤ --settle` held to the end (caught runs only).
     pub settle: Option<f64>,
 }
 
@@ -129,6 +135,7 @@ struct Job {
     t_end: f64,
     dt: f64,
     method: BasinIntegrator,
+    settle: f64,
     u_max: Option<String>,
     digital: Option<Digital>,
     threads: usize,
@@ -155,6 +162,12 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         return Err(Failure::Usage(format!(
             "--dt {}: the time step must be positive, finite and at most --t-end",
             args.dt
+        )));
+    }
+    if !(args.settle.is_finite() && args.settle > 0.0) {
+        return Err(Failure::Usage(format!(
+            "--settle {}: the settled tolerance must be positive and finite",
+            args.settle
         )));
     }
     let threads = match args.threads {
@@ -201,6 +214,7 @@ pub fn run(args: &BasinArgs) -> Result<(), Failure> {
         t_end: args.t_end,
         dt: args.dt,
         method: args.integrator,
+        settle: args.settle,
         u_max: args.limit.u_max.clone(),
         digital,
         threads,
@@ -256,7 +270,7 @@ fn run_cell<M, L, const NQ: usize, const NU: usize>(
     (i, j): (usize, usize),
     (a, b): (f64, f64),
     (t_end, dt, method): (f64, f64, BasinIntegrator),
-    stop_level: f64,
+    (settle, stop_level): (f64, f64),
 ) -> Cell
 where
     M: Model<NQ, NU, Scalar = f64>,
@@ -287,7 +301,7 @@ where
         let observe = |t: f64, s: &State<NQ>| {
             let inside = lqr
                 .local_state(s.q(), s.qd())
-                .map(|x| x.amax() <= SETTLED)
+                .map(|x| x.amax() <= settle)
                 .unwrap_or(false);
             if !inside {
                 last_unsettled = t;
@@ -326,17 +340,18 @@ where
     }
 }
 
-/// `min(c*, min_i (SETTLED/2)² / (S⁻¹)_ii)`: a level of `xᵀSx` whose set lies inside
-/// `‖x‖∞ ≤ SETTLED/2` and on which the LQR's input stays within `u_max`.
+/// `min(c*, min_i (settle/2)² / (S⁻¹)_ii)`: a level of `xᵀSx` whose set lies inside
+/// `‖x‖∞ ≤ settle/2` and on which the LQR's input stays within `u_max`.
 fn stop_level<const NQ: usize, const NU: usize>(
     lqr: &LocalLqr<NQ, NU>,
     u_max: &furuta::nalgebra::SVector<f64, NU>,
+    settle: f64,
 ) -> f64 {
     let design = lqr.lqr();
     let Some(s_inv) = design.s.clone().try_inverse() else {
         return 0.0;
     };
-    let half = 0.5 * SETTLED;
+    let half = 0.5 * settle;
     let mut level = (0..s_inv.nrows())
         .map(|i| half * half / s_inv[(i, i)])
         .fold(f64::INFINITY, f64::min);
@@ -423,6 +438,7 @@ impl Job {
         let template = Mutex::new(law.clone());
         // The run settings by value: the job holds the CSV writer, which threads cannot share.
         let run = (self.t_end, self.dt, self.method);
+        let settle = self.settle;
         let start = Instant::now();
         let cells: Vec<Cell> = pool.install(|| {
             (0..n * n)
@@ -443,7 +459,7 @@ impl Job {
                             plane.axes,
                             (value(r1, col), value(r2, row)),
                             run,
-                            stop,
+                            (settle, stop),
                         );
                         bar.inc(1);
                         cell
@@ -507,7 +523,7 @@ impl Visitor for Job {
         let n = self.grid;
         let (cells, elapsed, gain) = match self.digital {
             None => {
-                let stop = stop_level(&lqr, &u_max);
+                let stop = stop_level(&lqr, &u_max, self.settle);
                 let law = Saturated::new(lqr, u_max);
                 let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
                 (cells, elapsed, law.inner.gain().clone())
@@ -520,7 +536,7 @@ impl Visitor for Job {
                 };
                 let law =
                     control::sampled_lqr(&model, name, &self.at, &self.weights, u_max, looped)?;
-                let stop = stop_level(&law.inner.inner, &u_max);
+                let stop = stop_level(&law.inner.inner, &u_max, self.settle);
                 let (cells, elapsed) = self.sweep(&model, &law, dim, &plane, stop)?;
                 (cells, elapsed, law.inner.inner.gain().clone())
             }
@@ -573,7 +589,7 @@ impl Visitor for Job {
         let _ = writeln!(
             io::stderr(),
             "{name}: LQR at {} (K = {}){sampled}, torque limit {}\nbasin over {} x {}: {caught} of {} \
-             initial conditions caught ({:.1}%), settled to |x| <= {SETTLED} within t = {} s\n\
+             initial conditions caught ({:.1}%), settled to |x| <= {} within t = {} s\n\
              {} threads, {elapsed:.3} s ({:.1} initial conditions/s)",
             self.at.describe(),
             control::row_text(&gain),
@@ -582,6 +598,7 @@ impl Visitor for Job {
             names[j],
             n * n,
             100.0 * caught as f64 / (n * n) as f64,
+            self.settle,
             self.t_end,
             self.threads,
             (n * n) as f64 / elapsed.max(1e-9)

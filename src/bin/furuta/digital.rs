@@ -119,6 +119,15 @@ impl Digital {
         fixed_step: bool,
     ) -> Result<Option<Digital>, Failure> {
         let need = |flag: &str, what: &str| Failure::Usage(format!("{flag} needs {what}"));
+        let controller_flags = [
+            ("--delay", f.delay),
+            ("--observer", f.observer.is_some()),
+            ("--q-noise", f.q_noise.is_some()),
+        ];
+        // A controller's flag without a controller is named first: it is the flag in error.
+        if let Some((flag, _)) = controller_flags.iter().find(|(_, given)| *given && !controller) {
+            return Err(need(flag, "--controller lqr|swing-up"));
+        }
         if f.rate.is_some() && !controller && !measurements {
             return Err(need(
                 "--rate",
@@ -131,14 +140,7 @@ impl Digital {
                 "--rate HZ (the encoders are read at the samples)",
             ));
         }
-        for (flag, given) in [
-            ("--delay", f.delay),
-            ("--observer", f.observer.is_some()),
-            ("--q-noise", f.q_noise.is_some()),
-        ] {
-            if given && !controller {
-                return Err(need(flag, "--controller lqr|swing-up"));
-            }
+        for (flag, given) in controller_flags {
             if given && f.rate.is_none() {
                 return Err(need(flag, "--rate HZ"));
             }
