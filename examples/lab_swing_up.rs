@@ -106,24 +106,47 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ),
         ("filtered difference", Observer::default_difference(period)),
     ] {
-        let design = DigitalDesign {
-            u_max: limit,
-            period,
-            delay: false,
-            sensing: Sensing::Encoders {
-                counts: counts as u32,
-                observer,
-            },
-            q: None,
-            r: None,
-        };
-        let (_, region) = digital_swing_up(&m, &design)?;
-        let o = run(&m, &design, t_end)?;
-        println!(
-            "{name}: catch level c = {:.2} (unsaturated {:.2}); balanced from {:?} s, {} switches, \
-             largest tilt over the last 3 s {:.2e} rad, pendulum rate RMSE {:.4} rad/s",
-            region.level, region.unsaturated, o.balanced_from, o.switches, o.late_tilt, o.rate_rmse
-        );
+        for delay in [false, true] {
+            let design = DigitalDesign {
+                u_max: limit,
+                period,
+                delay,
+                sensing: Sensing::Encoders {
+                    counts: counts as u32,
+                    observer,
+                },
+                q: None,
+                r: None,
+            };
+            let (_, region) = digital_swing_up(&m, &design)?;
+            if name == "extended Kalman filter" {
+                println!(
+                    "catch region{}: c = {:.2} (c* = {:.2}, shrunk {} times, grown {} times; {} points \
+                     per level set; worst ratio {:.7}, at most {} samples, excursion {:.3})",
+                    if delay { " (one-sample delay)" } else { "" },
+                    region.level,
+                    region.unsaturated,
+                    region.shrinks,
+                    region.grows,
+                    region.points,
+                    region.worst_ratio,
+                    region.samples,
+                    region.excursion
+                );
+            }
+            let o = run(&m, &design, t_end)?;
+            let from = o
+                .balanced_from
+                .map_or("never".to_string(), |t| format!("{t:.3} s"));
+            println!(
+                "{name}{}: balanced from {from}, {} switches, largest tilt over the last 3 s \
+                 {:.2e} rad, pendulum rate RMSE {:.4} rad/s",
+                if delay { ", one-sample delay" } else { "" },
+                o.switches,
+                o.late_tilt,
+                o.rate_rmse
+            );
+        }
     }
     Ok(())
 }
