@@ -56,6 +56,7 @@ impl ImageFormat {
 #[derive(Debug)]
 pub struct Recorder {
     nq: usize,
+    nu: usize,
     cap: usize,
     stride: usize,
     seen: usize,
@@ -67,13 +68,16 @@ pub struct Recorder {
     pub qd: Vec<f64>,
     /// `E − E(0)` of the kept samples.
     pub energy_error: Vec<f64>,
+    /// The inputs applied at the kept samples, `nu` numbers each.
+    pub u: Vec<f64>,
 }
 
 impl Recorder {
-    /// An empty recorder for states of `nq` ambient coordinates.
-    pub fn new(nq: usize, cap: usize) -> Recorder {
+    /// An empty recorder for states of `nq` ambient coordinates and `nu` inputs.
+    pub fn new(nq: usize, nu: usize, cap: usize) -> Recorder {
         Recorder {
             nq,
+            nu,
             // An even cap keeps the next sample after a halving on the doubled stride.
             cap: cap.max(4) & !1,
             stride: 1,
@@ -82,13 +86,15 @@ impl Recorder {
             q: Vec::new(),
             qd: Vec::new(),
             energy_error: Vec::new(),
+            u: Vec::new(),
         }
     }
 
-    /// Offers one sample; it is kept when it falls on the stride.
-    pub fn push(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64) {
+    /// Offers one sample (the state, its energy error and the inputs applied there); it is
+    /// kept when it falls on the stride.
+    pub fn push(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64, u: &[f64]) {
         if self.seen.is_multiple_of(self.stride) {
-            self.keep(t, q, qd, energy_error);
+            self.keep(t, q, qd, energy_error, u);
             if self.t.len() >= self.cap {
                 self.halve();
             }
@@ -97,17 +103,20 @@ impl Recorder {
     }
 
     /// Offers the final sample: kept whatever the stride, so the plot reaches the end.
-    pub fn finish(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64) {
+    pub fn finish(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64, u: &[f64]) {
         if self.t.last() != Some(&t) {
-            self.keep(t, q, qd, energy_error);
+            self.keep(t, q, qd, energy_error, u);
         }
     }
 
-    fn keep(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64) {
+    fn keep(&mut self, t: f64, q: &[f64], qd: &[f64], energy_error: f64, u: &[f64]) {
         self.t.push(t);
         self.q.extend_from_slice(&q[..self.nq]);
         self.qd.extend_from_slice(&qd[..self.nq]);
         self.energy_error.push(energy_error);
+        // A run without inputs offers none; its samples are drawn without the input panel.
+        self.u
+            .extend((0..self.nu).map(|j| u.get(j).copied().unwrap_or(0.0)));
     }
 
     fn halve(&mut self) {
@@ -122,6 +131,11 @@ impl Recorder {
         self.qd = kept
             .iter()
             .flat_map(|&k| self.qd[k * nq..(k + 1) * nq].iter().copied())
+            .collect();
+        let nu = self.nu;
+        self.u = kept
+            .iter()
+            .flat_map(|&k| self.u[k * nu..(k + 1) * nu].iter().copied())
             .collect();
         self.stride *= 2;
     }
@@ -141,6 +155,9 @@ pub struct PlotData<'a> {
     pub links: &'a [Link],
     /// The hanging configuration the joint angles are measured from (ambient, link by link).
     pub hanging: &'a [f64],
+    /// Legends of the inputs with their units (`V [V]`, `tau1 [N m]`), for the input panel of
+    /// the joints plot; empty for a run without inputs.
+    pub inputs: &'a [String],
 }
 
 /// One joint's angle and rate at the kept samples.
@@ -410,7 +427,8 @@ fn draw_joints<DB: DrawingBackend>(
 ) -> DrawResult<DB> {
     let s = data.samples;
     let joints = joints(data.links, data.hanging, s);
-    let areas = root.split_evenly((3, 1));
+    let nu = data.inputs.len().min(s.nu);
+    let areas = root.split_evenly((if nu > 0 { 4 } else { 3 }, 1));
     let angles: Vec<Series> = joints
         .iter()
         .map(|j| (format!("{} [rad]", j.angle_label), zip_t(&s.t, &j.angle)))
@@ -425,8 +443,22 @@ fn draw_joints<DB: DrawingBackend>(
     panel(&areas[0], &axes, whole, &angles, false)?;
     let axes = Axes::new("joint rates", "t [s]", "rate [rad/s]", labels);
     panel(&areas[1], &axes, whole, &rates, false)?;
+    if nu > 0 {
+        let inputs: Vec<Series> = data.inputs[..nu]
+            .iter()
+            .enumerate()
+            .map(|(j, name)| {
+                let points = (0..s.t.len())
+                    .map(|k| (s.t[k], s.u[k * s.nu + j]))
+                    .collect();
+                (name.clone(), points)
+            })
+            .collect();
+        let axes = Axes::new("inputs applied", "t [s]", "input", labels);
+        panel(&areas[2], &axes, whole, &inputs, false)?;
+    }
     let axes = Axes::new("energy error", "t [s]", "E(t) - E(0) [J]", labels);
-    panel(&areas[2], &axes, whole, energy, true)
+    panel(&areas[areas.len() - 1], &axes, whole, energy, true)
 }
 
 /// The phase portrait (angle, rate) of each link after the arm, side by side; a one-link chain
@@ -577,11 +609,11 @@ mod tests {
 
     #[test]
     fn recorder_thins_to_its_cap_and_keeps_the_ends() {
-        let mut r = Recorder::new(1, 64);
+        let mut r = Recorder::new(1, 0, 64);
         for k in 0..10_000 {
-            r.push(k as f64, &[k as f64], &[1.0], 0.0);
+            r.push(k as f64, &[k as f64], &[1.0], 0.0, &[]);
         }
-        r.finish(9_999.0, &[9_999.0], &[1.0], 0.0);
+        r.finish(9_999.0, &[9_999.0], &[1.0], 0.0, &[]);
         assert!(r.t.len() <= 65, "{}", r.t.len());
         assert!(r.t.len() >= 32, "{}", r.t.len());
         assert_eq!(r.t[0], 0.0);
@@ -595,6 +627,20 @@ mod tests {
     }
 
     #[test]
+    fn recorder_keeps_each_samples_inputs_through_the_thinning() {
+        let mut r = Recorder::new(1, 2, 16);
+        for k in 0..1000 {
+            let t = k as f64;
+            r.push(t, &[t], &[1.0], 0.0, &[t, -t]);
+        }
+        r.finish(999.0, &[999.0], &[1.0], 0.0, &[999.0, -999.0]);
+        assert_eq!(r.u.len(), 2 * r.t.len());
+        for (k, t) in r.t.iter().enumerate() {
+            assert_eq!((r.u[2 * k], r.u[2 * k + 1]), (*t, -*t));
+        }
+    }
+
+    #[test]
     fn range_pads_a_constant() {
         let (lo, hi) = range(&[0.0, 0.0]);
         assert!(lo < 0.0 && hi > 0.0);
@@ -605,12 +651,12 @@ mod tests {
     /// A run of the conventional pendulum's layout (two S¹ links) from angles `a(t)`, `b(t)`
     /// (b measured from hanging, `q2 = −e2`) and their rates.
     fn recorded(samples: &[(f64, f64, f64, f64, f64)]) -> Recorder {
-        let mut r = Recorder::new(4, 1 << 20);
+        let mut r = Recorder::new(4, 0, 1 << 20);
         for &(t, a, ad, b, bd) in samples {
             // Hanging is (0, −1); the link at angle b from it is (sin b, −cos b).
             let q = [a.cos(), a.sin(), b.sin(), -b.cos()];
             let qd = [-a.sin() * ad, a.cos() * ad, b.cos() * bd, b.sin() * bd];
-            r.push(t, &q, &qd, 0.0);
+            r.push(t, &q, &qd, 0.0, &[]);
         }
         r
     }
@@ -651,11 +697,11 @@ mod tests {
     #[test]
     fn spherical_link_tilt_and_speed() {
         let links = super::super::state::links(&[Manifold::S1, Manifold::S2]);
-        let mut r = Recorder::new(5, 16);
+        let mut r = Recorder::new(5, 0, 16);
         // Tilted by 0.5 rad from hanging (−e3) towards e1, moving at 0.7 rad/s along e2.
         let q = [1.0, 0.0, 0.5f64.sin(), 0.0, -(0.5f64.cos())];
         let qd = [0.0, 0.0, 0.0, 0.7, 0.0];
-        r.push(0.0, &q, &qd, 0.0);
+        r.push(0.0, &q, &qd, 0.0, &[]);
         let j = joints(&links, &[1.0, 0.0, 0.0, 0.0, -1.0], &r);
         assert!((j[1].angle[0] - 0.5).abs() < 1e-15);
         assert!((j[1].rate[0] - 0.7).abs() < 1e-15);

@@ -11,7 +11,7 @@ mod sampling;
 mod sink;
 mod summary;
 
-use std::cell::{Cell, RefCell};
+use std::cell::Cell;
 use std::io::{self, Write};
 use std::time::{Duration, Instant};
 
@@ -21,7 +21,7 @@ use furuta::nalgebra::SVector;
 use furuta::state::State;
 use furuta::{IntegrateError, Model};
 
-use super::animate::{self, Frame};
+use super::animate;
 use super::flags::apply_parameters;
 use super::plot;
 use super::state::{self, Link};
@@ -133,6 +133,7 @@ impl Sim {
         name: &str,
         links: &[Link],
         samples: Option<&plot::Recorder>,
+        torqued: bool,
     ) -> Result<(), Failure>
     where
         M: Model<NQ, NU, Scalar = f64>,
@@ -142,6 +143,18 @@ impl Sim {
         };
         let hanging = plot::hanging(model);
         let names = sink::component_names("q", links);
+        // Inputs are drawn when the run has any (a controller, --u, --u-file or a motor).
+        let inputs: Vec<String> = if torqued {
+            let units = animate::input_units::<M, NQ, NU>();
+            state::meta::<M, NQ, NU>()
+                .torques
+                .iter()
+                .zip(units)
+                .map(|(n, unit)| format!("{n} [{unit}]"))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let data = plot::PlotData {
             title: name,
             names: &names,
@@ -149,6 +162,7 @@ impl Sim {
             kind: self.plot_kind,
             links,
             hanging: &hanging,
+            inputs: &inputs,
         };
         match plot::write_image(path, *format, *size, &data) {
             Ok(Some(text)) => note(&text),
@@ -156,26 +170,6 @@ impl Sim {
             Err(e) => return Err(Failure::Failed(e)),
         }
         Ok(())
-    }
-}
-
-/// Gives each frame the input of the last evaluation at or before its time (`u`, the constant
-/// input, before the first).
-fn frame_inputs<const NU: usize>(
-    frames: &mut [Frame],
-    applied: &[(f64, SVector<f64, NU>)],
-    u: &SVector<f64, NU>,
-) {
-    let mut k = 0;
-    for f in frames {
-        while k + 1 < applied.len() && applied[k + 1].0 <= f.t {
-            k += 1;
-        }
-        let uk = match applied.get(k) {
-            Some((t, uk)) if *t <= f.t || k + 1 == applied.len() => uk,
-            _ => u,
-        };
-        f.u = uk.as_slice().to_vec();
     }
 }
 
@@ -248,15 +242,10 @@ impl Sim {
             || self.u_file.is_some()
             || u.iter().any(|&x| x != 0.0);
         let largest_input = Cell::new(0.0f64);
-        // The inputs as applied (time of each evaluation), for the animation's input readout.
-        let applied = RefCell::new(Vec::<(f64, SVector<f64, NU>)>::new());
         let animating = self.animate.is_some();
         let control_law = |t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>| {
             let u = law.control(t, q, qd);
             largest_input.set(u.iter().fold(largest_input.get(), |m, x| m.max(x.abs())));
-            if animating {
-                applied.borrow_mut().push((t, u));
-            }
             u
         };
         for text in &notes {
@@ -272,6 +261,7 @@ impl Sim {
             self.every,
             model.energy(s0.q(), s0.qd()),
             NQ,
+            NU,
             self.plot.is_some(),
             animating,
             self.schedule.t_end,
@@ -302,9 +292,8 @@ impl Sim {
         }
         self.csv.writer.flush().map_err(|e| self.csv.failure(e))?;
 
-        self.draw(&model, name, &links, recorded.samples.as_ref())?;
-        if let (Some(mut frames), Some(path)) = (recorded.frames, &self.animate) {
-            frame_inputs(&mut frames, &applied.borrow(), &u);
+        self.draw(&model, name, &links, recorded.samples.as_ref(), torqued)?;
+        if let (Some(frames), Some(path)) = (recorded.frames, &self.animate) {
             if !frames.is_empty() {
                 animate::write_page(&model, name, &frames, path)?;
             }

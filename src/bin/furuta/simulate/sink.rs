@@ -121,6 +121,7 @@ impl<'a, M> Sink<'a, M> {
         every: usize,
         e0: f64,
         nq: usize,
+        nu: usize,
         plot: bool,
         animate: bool,
         t_end: f64,
@@ -133,7 +134,7 @@ impl<'a, M> Sink<'a, M> {
             e0,
             last_written: None,
             error: None,
-            recorder: plot.then(|| Recorder::new(nq, PLOT_SAMPLES)),
+            recorder: plot.then(|| Recorder::new(nq, nu, PLOT_SAMPLES)),
             progress: Progress::new(t_end),
             busy: Duration::ZERO,
             frames: animate.then(Vec::new),
@@ -181,7 +182,7 @@ impl<M> Sink<'_, M> {
                 q: q.to_vec(),
                 qd: qd.to_vec(),
                 energy: Some(energy),
-                u: Vec::new(),
+                u: u.to_vec(),
             });
         }
     }
@@ -199,7 +200,7 @@ impl<M> Sink<'_, M> {
             self.row(t, s.q().as_slice(), s.qd().as_slice(), energy, u);
         }
         if let Some(r) = &mut self.recorder {
-            r.push(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0);
+            r.push(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0, u);
         }
         self.seen += 1;
         self.progress.update(t);
@@ -216,7 +217,7 @@ impl<M> Sink<'_, M> {
             self.row(t, s.q().as_slice(), s.qd().as_slice(), energy, u);
         }
         if let Some(r) = &mut self.recorder {
-            r.finish(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0);
+            r.finish(t, s.q().as_slice(), s.qd().as_slice(), energy - self.e0, u);
         }
     }
 }
