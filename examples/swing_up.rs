@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let u = sup.control(t, q, qd)[0];
         rows.borrow_mut().push((
             t,
-            q[3].clamp(-1.0, 1.0).acos().to_degrees(),
+            q[2].atan2(q[3]).abs().to_degrees(),
             arm,
             u,
             -swing.energy_gap(q, qd),
@@ -125,7 +125,67 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     root.present()?;
     println!("wrote {path}");
+    robustness()?;
     modified()?;
+    Ok(())
+}
+
+/// The shipped pendulum's design (LQR of identity weights with the arm free, the supervisor at
+/// 1 kHz, the default gains) on `m` at `limit`, from 0.05 rad off hanging at rest, 30 s of LGVI:
+/// whether the tilt stays within 8° over the last 3 s.
+fn balanced(m: &Conventional, limit: f64) -> Result<bool, Box<dyn std::error::Error>> {
+    let up = Equilibrium::inverted(m)?;
+    let lqr = LocalLqr::design(m, &up, &DMatrix::identity(4, 4), &DMatrix::identity(1, 1))?
+        .with_free_link(m, 0)?;
+    let limit = SVector::<f64, 1>::new(limit);
+    let sup = Supervisor::new(EnergySwingUp::new(m, &up.q, limit)?, lqr, limit, 1e-3);
+    let a: f64 = 0.05;
+    let s0 = State::for_model(m, Vector4::new(1.0, 0.0, a.sin(), -a.cos()), Vector4::zeros())?;
+    let mut late = 0.0f64;
+    Lgvi::new(1e-3).integrate_steps(m, &s0, 0.0, 30_000, sup.law(), |t, s| {
+        if t >= 27.0 {
+            late = late.max(s.q()[2].atan2(s.q()[3]).abs().to_degrees());
+        }
+    })?;
+    Ok(late <= 8.0)
+}
+
+/// The defaults on 30 seeded random conventional pendulums (`m1 ∈ [0.1, 0.5]`,
+/// `m2 ∈ [0.05, 0.3]`, `L1 ∈ [0.15, 0.5]`, `L2 ∈ [0.1, 0.5]`), at each one's default limit and
+/// half of it.
+fn robustness() -> Result<(), Box<dyn std::error::Error>> {
+    // SplitMix64, seeded: the same pendulums every run.
+    let mut state = 2026u64;
+    let mut unit = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut full, mut half, mut failed) = (0, 0, Vec::new());
+    for _ in 0..30 {
+        let m = Conventional {
+            m1: 0.1 + 0.4 * unit(),
+            m2: 0.05 + 0.25 * unit(),
+            L1: 0.15 + 0.35 * unit(),
+            L2: 0.1 + 0.4 * unit(),
+            ..Conventional::new()
+        };
+        let u_max = default_torque_limit(&m)?;
+        if balanced(&m, u_max)? {
+            full += 1;
+        } else {
+            failed.push(format!("m2 = {:.3}, L2 = {:.3}", m.m2, m.L2));
+        }
+        if balanced(&m, 0.5 * u_max)? {
+            half += 1;
+        }
+    }
+    println!(
+        "30 random conventional pendulums: balanced over the last 3 s of 30 s in {full} at the \
+         default limit, {half} at half of it; failed at the default limit: {failed:?}"
+    );
     Ok(())
 }
 

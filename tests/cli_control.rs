@@ -721,7 +721,7 @@ fn the_basin_of_the_sampled_lab_loop() {
         "10",
         "--dt",
         "5e-4",
-        // The encoder loop settles to a quantization limit cycle (arm rate about 0.04 rad/s),
+        // The encoder loop settles to a quantization limit cycle (arm rate up to about 0.05 rad/s),
         // not to zero.
         "--settle",
         "0.05",

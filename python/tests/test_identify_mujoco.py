@@ -116,5 +116,5 @@ def test_bad_names_and_time_going_backwards():
     t2[50] = t2[10]
     with pytest.raises(ValueError, match="time goes backwards"):
         m.identify(t2, q, np.zeros(100), fit=["J1"])
-    with pytest.raises(ValueError, match="not a parameter"):
+    with pytest.raises(ValueError, match="unknown parameter 'J9'"):
         m.with_params(J9=1.0)

@@ -90,17 +90,23 @@ def robust_draws(n, seed=2026):
     return out
 
 
+def held(balanced_from, switches):
+    """The light-damping goal: balanced (|tilt| <= 0.01 rad) within 6 s and held to the end of the
+    run, with at most 3 switches."""
+    return balanced_from is not None and balanced_from <= 6.0 and switches <= 3
+
+
 def test_robust_to_plus_minus_20_percent():
     """The controller designed on the nominal light-damping model holds the perturbed rigs."""
     c = furuta.Model("lab", **LIGHT).swing_up(u_max=10.0, rate=RATE, encoder_counts=COUNTS)
-    held = 0
+    n_held = 0
     draws = robust_draws(20)[:ROBUST_DRAWS]
     for p in draws:
         t, switches, _ = swing_on_rig(p, c)
-        if t is not None and switches <= 3:
-            held += 1
+        if held(t, switches):
+            n_held += 1
     # 18 of 20 is the goal; of the first few draws at most one may fail.
-    assert held >= len(draws) - max(1, (2 * len(draws)) // 20), (held, len(draws))
+    assert n_held >= len(draws) - max(1, (2 * len(draws)) // 20), (n_held, len(draws))
 
 
 def test_simulate_runs_the_same_controller_natively():
