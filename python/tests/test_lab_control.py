@@ -105,7 +105,8 @@ def test_robust_to_plus_minus_20_percent():
         t, switches, _ = swing_on_rig(p, c)
         if held(t, switches):
             n_held += 1
-    # 18 of 20 is the goal; of the first few draws at most one may fail.
+    # 18 of 20 is the goal, not met (9 of 20 measured, docs/control.md); of the first few draws at
+    # most one may fail, a guard against regressions.
     assert n_held >= len(draws) - max(1, (2 * len(draws)) // 20), (n_held, len(draws))
 
 
