@@ -140,7 +140,11 @@ fn balanced(m: &Conventional, limit: f64) -> Result<bool, Box<dyn std::error::Er
     let limit = SVector::<f64, 1>::new(limit);
     let sup = Supervisor::new(EnergySwingUp::new(m, &up.q, limit)?, lqr, limit, 1e-3);
     let a: f64 = 0.05;
-    let s0 = State::for_model(m, Vector4::new(1.0, 0.0, a.sin(), -a.cos()), Vector4::zeros())?;
+    let s0 = State::for_model(
+        m,
+        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
+        Vector4::zeros(),
+    )?;
     let mut late = 0.0f64;
     Lgvi::new(1e-3).integrate_steps(m, &s0, 0.0, 30_000, sup.law(), |t, s| {
         if t >= 27.0 {

@@ -532,10 +532,16 @@ fn the_lab_rig_is_swung_up_from_encoders_at_500_hz() {
     );
     assert!(err.contains("Kalman"), "{err}");
     let (since, switches) = balancing_since(&err);
-    assert!(since <= 6.0 && switches <= 3, "{since} s, {switches} switches");
+    assert!(
+        since <= 6.0 && switches <= 3,
+        "{since} s, {switches} switches"
+    );
     let (header, rows) = table(&out);
     let vertical = header.iter().position(|h| h == "q2_2").unwrap();
-    let volts = header.iter().position(|h| h == "V").expect("an input column V");
+    let volts = header
+        .iter()
+        .position(|h| h == "V")
+        .expect("an input column V");
     let tilt = |r: &Vec<f64>| (r[vertical].clamp(-1.0, 1.0)).acos();
     let worst = rows
         .iter()
@@ -544,12 +550,19 @@ fn the_lab_rig_is_swung_up_from_encoders_at_500_hz() {
         .fold(0.0, f64::max);
     assert!(worst <= 0.01, "tilt {worst} after 6 s");
     let largest = rows.iter().map(|r| r[volts].abs()).fold(0.0, f64::max);
-    assert!(largest <= 10.0 + 1e-12 && largest > 9.0, "largest |V| {largest}");
+    assert!(
+        largest <= 10.0 + 1e-12 && largest > 9.0,
+        "largest |V| {largest}"
+    );
     // Held between samples: the input changes only at multiples of 2 ms.
     for w in rows.windows(2) {
         if w[1][volts] != w[0][volts] {
             let k = w[1][0] / 2e-3;
-            assert!((k - k.round()).abs() < 1e-6, "the input changed at t = {}", w[1][0]);
+            assert!(
+                (k - k.round()).abs() < 1e-6,
+                "the input changed at t = {}",
+                w[1][0]
+            );
         }
     }
 }
@@ -596,7 +609,11 @@ fn a_sampled_lqr_with_a_delay_balances_from_encoders() {
         );
         let rows = rows(&out);
         let tilt = |r: &Vec<f64>| r[4].clamp(-1.0, 1.0).acos();
-        let last = rows.iter().filter(|r| r[0] >= 8.0).map(tilt).fold(0.0, f64::max);
+        let last = rows
+            .iter()
+            .filter(|r| r[0] >= 8.0)
+            .map(tilt)
+            .fold(0.0, f64::max);
         assert!(last < 5e-3, "{observer}: tilt {last} over the last 2 s");
         assert!(rows.iter().all(|r| tilt(r) < 0.6), "{observer}: it fell");
     }
@@ -626,7 +643,10 @@ fn digital_loop_flag_errors() {
     let with = |extra: &[&'static str]| -> Vec<&'static str> {
         lqr.iter().chain(extra).copied().collect()
     };
-    run(&with(&["--rate", "0"]), "--rate 0: the sample rate must be positive");
+    run(
+        &with(&["--rate", "0"]),
+        "--rate 0: the sample rate must be positive",
+    );
     run(&with(&["--rate", "-500"]), "--rate -500");
     run(&with(&["--rate", "inf"]), "positive and finite");
     run(&with(&["--rate", "300"]), "whole number of steps of --dt");
@@ -638,13 +658,26 @@ fn digital_loop_flag_errors() {
         &with(&["--rate", "500", "--encoder-counts", "-2048"]),
         "--encoder-counts -2048",
     );
-    run(&with(&["--encoder-counts", "2048"]), "--encoder-counts needs --rate");
+    run(
+        &with(&["--encoder-counts", "2048"]),
+        "--encoder-counts needs --rate",
+    );
     run(&with(&["--delay"]), "--delay needs --rate");
     run(&["--rate", "500", "--delay"], "--delay needs --controller");
     run(&["--rate", "500"], "--rate needs --controller");
-    run(&with(&["--rate", "500", "--observer", "kalman"]), "--observer needs --encoder-counts");
     run(
-        &with(&["--rate", "500", "--encoder-counts", "2048", "--q-noise", "-1"]),
+        &with(&["--rate", "500", "--observer", "kalman"]),
+        "--observer needs --encoder-counts",
+    );
+    run(
+        &with(&[
+            "--rate",
+            "500",
+            "--encoder-counts",
+            "2048",
+            "--q-noise",
+            "-1",
+        ]),
         "--q-noise -1: the process noise density must be finite and >= 0",
     );
     run(
@@ -661,7 +694,14 @@ fn digital_loop_flag_errors() {
         "--observer difference takes none",
     );
     run(
-        &with(&["--rate", "500", "--encoder-counts", "2048", "--observer", "luenberger"]),
+        &with(&[
+            "--rate",
+            "500",
+            "--encoder-counts",
+            "2048",
+            "--observer",
+            "luenberger",
+        ]),
         "luenberger",
     );
     // An adaptive integrator has no fixed sample instants.
@@ -693,8 +733,14 @@ fn digital_loop_flag_errors() {
     };
     run(&["--rate", "0"], "--rate 0");
     run(&["--rate", "300"], "whole number of steps of --dt");
-    run(&["--rate", "500", "--encoder-counts", "2"], "--encoder-counts 2");
-    run(&["--encoder-counts", "2048"], "--encoder-counts needs --rate");
+    run(
+        &["--rate", "500", "--encoder-counts", "2"],
+        "--encoder-counts 2",
+    );
+    run(
+        &["--encoder-counts", "2048"],
+        "--encoder-counts needs --rate",
+    );
 }
 
 #[test]
@@ -749,6 +795,9 @@ fn the_basin_of_the_sampled_lab_loop() {
     assert_eq!(s.len(), 25);
     assert!(s[12], "the centre (upright at rest) is caught");
     let only_sampled = s.iter().zip(&e).filter(|(s, e)| **s && !**e).count();
-    assert!(only_sampled <= 2, "{only_sampled} cells caught only sampled");
+    assert!(
+        only_sampled <= 2,
+        "{only_sampled} cells caught only sampled"
+    );
     assert!(s.iter().filter(|c| **c).count() >= 3, "{s:?}");
 }

@@ -9,9 +9,9 @@
 #![warn(missing_docs)]
 
 mod analysis;
-mod identify;
 mod control;
 mod estimate;
+mod identify;
 mod input;
 mod rows;
 mod simulate;

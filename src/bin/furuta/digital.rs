@@ -125,7 +125,10 @@ impl Digital {
             ("--q-noise", f.q_noise.is_some()),
         ];
         // A controller's flag without a controller is named first: it is the flag in error.
-        if let Some((flag, _)) = controller_flags.iter().find(|(_, given)| *given && !controller) {
+        if let Some((flag, _)) = controller_flags
+            .iter()
+            .find(|(_, given)| *given && !controller)
+        {
             return Err(need(flag, "--controller lqr|swing-up"));
         }
         if f.rate.is_some() && !controller && !measurements {
