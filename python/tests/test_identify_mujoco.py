@@ -6,6 +6,7 @@ inertias and the friction, and predict a held-out run far better than the nomina
 import csv
 import io
 import math
+import time
 
 import numpy as np
 import pytest
@@ -74,11 +75,17 @@ def test_fit_of_the_mujoco_rig(cli):
     t, v = excitation(cli, "multisine", 10.0, 5.0)
     rec = record(p, v, 10.0)
     nominal = furuta.Model("lab")
+    start = time.perf_counter()
     fit = nominal.identify(rec["t"], rec["y"], rec["u"], known={n: p[n] for n in KNOWN}, fit=FIT)
+    seconds = time.perf_counter() - start
     est = fit["estimates"]
+    errors = {name: (est[name]["value"] - p[name]) / p[name] for name in FIT}
+    print(
+        f"MuJoCo rig fit ({len(rec['t'])} samples): {seconds:.3f} s, {fit['iterations']} iterations; "
+        + ", ".join(f"{n} {100 * e:+.3f} %" for n, e in errors.items())
+    )
     for name, tol in [("J1", 0.02), ("J2p", 0.02), ("J2n", 0.10), ("b1", 0.05), ("b2", 0.05)]:
-        err = abs(est[name]["value"] - p[name]) / p[name]
-        assert err < tol, (name, est[name], p[name], err)
+        assert abs(errors[name]) < tol, (name, est[name], p[name], errors[name])
     # The output error reaches the encoders' quantization floor, Δ/√12 per angle.
     delta = 2 * math.pi / COUNTS
     assert fit["rms"] < 2 * delta / math.sqrt(12), fit["rms"]
