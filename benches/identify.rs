@@ -65,7 +65,7 @@ fn main() {
         J2n: n.J2n * 0.8,
         b1: n.b1 * 1.3,
         b2: n.b2 * 0.75,
-        ..n.clone()
+        ..n
     };
     let excitation = Excitation {
         kind: Kind::Multisine,

@@ -3,7 +3,7 @@
 use furuta::identify::{identify, Estimate, Options, Recording, Smoothing};
 use furuta::models::Visitor;
 use furuta::nalgebra::SVector;
-use furuta::{Manifold, Model as _, Regressor, WithScalar};
+use furuta::{Manifold, Regressor, WithScalar};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 

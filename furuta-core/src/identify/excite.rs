@@ -86,8 +86,8 @@ impl Excitation {
                 Kind::Multisine => self.multisine(&t, j, inputs),
                 Kind::Chirp => self.chirp(&t, j, inputs),
             };
-            for (k, v) in s.into_iter().enumerate() {
-                u[k][j] = v;
+            for (row, v) in u.iter_mut().zip(s) {
+                row[j] = v;
             }
         }
         (t, u)

@@ -283,15 +283,18 @@ impl Mix {
     }
 }
 
+/// One state of the regressor: `(q, q̇, q̈, u)`.
+type Sample<const NQ: usize, const NU: usize> = (
+    SVector<f64, NQ>,
+    SVector<f64, NQ>,
+    SVector<f64, NQ>,
+    SVector<f64, NU>,
+);
+
 /// The regressor stacked over `states`.
 fn stacked<M, const NQ: usize, const NU: usize>(
     model: &M,
-    states: &[(
-        SVector<f64, NQ>,
-        SVector<f64, NQ>,
-        SVector<f64, NQ>,
-        SVector<f64, NU>,
-    )],
+    states: &[Sample<NQ, NU>],
 ) -> DMatrix<f64>
 where
     M: Regressor<NQ, NU> + Model<NQ, NU, Scalar = f64>,
@@ -321,12 +324,7 @@ where
 fn sampled_states<const NQ: usize, const NU: usize>(
     manifolds: &[Manifold],
     n: usize,
-) -> Vec<(
-    SVector<f64, NQ>,
-    SVector<f64, NQ>,
-    SVector<f64, NQ>,
-    SVector<f64, NU>,
-)> {
+) -> Vec<Sample<NQ, NU>> {
     let mut rng = Mix(23);
     (0..n)
         .map(|_| {

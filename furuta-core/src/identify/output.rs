@@ -205,7 +205,7 @@ impl<const NQ: usize, const NU: usize> Problem<'_, NQ, NU> {
             self.run(&md, &xs, &mut out);
             for (r, d) in out.iter().enumerate() {
                 res[r] = d.re;
-                let e = d.eps.clone().unwrap_generic(nalgebra::Const::<LANES>, U1);
+                let e = d.eps.unwrap_generic(nalgebra::Const::<LANES>, U1);
                 for j in start..(start + LANES).min(n) {
                     jac[(r, j)] = e[j - start];
                 }

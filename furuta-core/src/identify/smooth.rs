@@ -37,7 +37,7 @@ impl Smoothing {
                 self.order
             ));
         }
-        if self.window % 2 == 0 || self.window <= self.order {
+        if self.window.is_multiple_of(2) || self.window <= self.order {
             return Err(format!(
                 "the smoothing window must be odd and longer than the degree {}, not {}",
                 self.order, self.window

@@ -33,6 +33,9 @@ fn is_parameter(s: Sym) -> bool {
     matches!(s, Sym::Param(_) | Sym::Derived(_))
 }
 
+/// A symbol and its power in a monomial.
+type Factor = (Sym, u32);
+
 /// Splits the stacked `E_i` by parameter monomial.
 pub fn split(mech: &Mechanics) -> Split {
     let stacked: Vec<&Poly> = mech.equations.iter().flat_map(|e| e.data.iter()).collect();
@@ -40,7 +43,7 @@ pub fn split(mech: &Mechanics) -> Split {
     let mut by_product: BTreeMap<Monomial, Vec<Poly>> = BTreeMap::new();
     for (row, p) in stacked.iter().enumerate() {
         for (m, c) in p.terms() {
-            let (params, state): (Vec<(Sym, u32)>, Vec<(Sym, u32)>) =
+            let (params, state): (Vec<Factor>, Vec<Factor>) =
                 m.factors().iter().partition(|(s, _)| is_parameter(*s));
             let col = by_product
                 .entry(Monomial::from_factors(params))
