@@ -22,7 +22,7 @@ pub type DigitalSwingUp<M, const NQ: usize, const NU: usize> =
 pub struct DigitalDesign<const NU: usize> {
     /// The input limits, in the inputs' units (N m for a torque, V for a motor voltage).
     pub u_max: SVector<f64, NU>,
-    /// The sample period [s].
+    /// The sample period \[s\].
     pub period: f64,
     /// A one-sample computation delay (compensated by predicting the state one period ahead).
     pub delay: bool,

@@ -31,7 +31,7 @@ pub struct Feasibility {
     pub target: f64,
     /// The largest pendulum energy the bang–bang pumping reached.
     pub peak: f64,
-    /// The time it took to reach `E*` [s], if it did.
+    /// The time it took to reach `E*` \[s\], if it did.
     pub reached_at: Option<f64>,
 }
 
@@ -155,7 +155,7 @@ where
     Ok(Some(hi))
 }
 
-/// The hanging equilibrium of `model` with every S¹ link turned by `angle` [rad], at rest: the
+/// The hanging equilibrium of `model` with every S¹ link turned by `angle` \[rad\], at rest: the
 /// start of a swing-up (exactly at rest hanging, no energy law has a lever).
 ///
 /// # Errors

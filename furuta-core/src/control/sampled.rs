@@ -321,7 +321,7 @@ struct LoopMemory<const NQ: usize, const NU: usize> {
 pub struct SampledLoop<C, const NQ: usize, const NU: usize> {
     /// The law run at each sample.
     pub inner: C,
-    /// The sample period [s].
+    /// The sample period \[s\].
     pub period: f64,
     /// A one-sample computation delay.
     pub delay: bool,

@@ -13,20 +13,20 @@ pub enum Kind {
 }
 
 /// An excitation: `inputs` signals, sampled at `rate` for `t_end` seconds, each within
-/// `±u_max`, exciting frequencies from `f_low` to `f_high` [Hz].
+/// `±u_max`, exciting frequencies from `f_low` to `f_high` \[Hz\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Excitation {
     /// Multisine or chirp.
     pub kind: Kind,
     /// The input limit (positive).
     pub u_max: f64,
-    /// Duration [s].
+    /// Duration \[s\].
     pub t_end: f64,
     /// Samples per second.
     pub rate: f64,
-    /// Lowest frequency [Hz].
+    /// Lowest frequency \[Hz\].
     pub f_low: f64,
-    /// Highest frequency [Hz].
+    /// Highest frequency \[Hz\].
     pub f_high: f64,
 }
 

@@ -76,7 +76,7 @@ use crate::model::{Manifold, Model, Regressor};
 /// applied from each sample to the next.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording<const NQ: usize, const NU: usize> {
-    /// Sample times [s], strictly increasing.
+    /// Sample times \[s\], strictly increasing.
     pub t: Vec<f64>,
     /// The configuration at each sample.
     pub q: Vec<SVector<f64, NQ>>,
@@ -155,7 +155,7 @@ pub struct Options {
     pub refine: bool,
     /// Iterations of stage two at most.
     pub max_iterations: usize,
-    /// Longest integration step of stage two [s]; each sample interval is divided into equal
+    /// Longest integration step of stage two \[s\]; each sample interval is divided into equal
     /// steps no longer than this.
     pub max_step: f64,
 }
@@ -255,7 +255,7 @@ pub struct Identified<M> {
     pub condition: f64,
     /// The base parameters of the model and their values at the fit.
     pub base: Vec<(BaseParameter, f64)>,
-    /// RMS of the final residual: the angle error [rad] after stage two, else the equation
+    /// RMS of the final residual: the angle error \[rad\] after stage two, else the equation
     /// error.
     pub rms: f64,
     /// RMS of stage one's equation error.
