@@ -14,7 +14,7 @@
 #[path = "../../src/bin/furuta/main.rs"]
 mod cli;
 
-use cli::flags::{numbers, parameter_list};
+use cli::values::{numbers, parameter_list};
 use cli::simulate::args::plot_size;
 use cli::simulate::start;
 use cli::Failure;
