@@ -12,8 +12,10 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use furuta::identify::excite::{Excitation, Kind};
-use furuta::identify::{identify, Options, Recording};
+#[path = "../tests/common/identify_rig.rs"]
+mod rig;
+
+use furuta::identify::{identify, Options};
 use furuta::integrate::{FixedStep, Rk4};
 use furuta::models::Lab;
 use furuta::nalgebra::{SVector, Vector4};
@@ -21,82 +23,18 @@ use furuta::state::State;
 
 const ROUNDS: usize = 3;
 const RATE: f64 = 500.0;
-const COUNTS: f64 = 2048.0;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
-/// The rig's run under the held inputs `v`, read by encoders (floor of the angle; the
-/// pendulum's zero a quarter turn from the arm's).
-fn record(truth: &Lab, v: &[f64]) -> Recording<4, 1> {
-    let mut s =
-        State::for_model(truth, Vector4::new(1.0, 0.0, 0.0, -1.0), Vector4::zeros()).unwrap();
-    let mut rec = Recording::default();
-    let sub = 20;
-    let h = 1.0 / (RATE * sub as f64);
-    let d = std::f64::consts::TAU / COUNTS;
-    let read = |c: f64, si: f64, offset: f64| {
-        let a = (si.atan2(c) - offset).rem_euclid(std::f64::consts::TAU);
-        let a = d * (a / d).floor() + offset;
-        (a.cos(), a.sin())
-    };
-    for (k, &vk) in v.iter().enumerate() {
-        let t = k as f64 / RATE;
-        let q = *s.q();
-        let (a1, a2) = read(q[0], q[1], 0.0);
-        let (b1, b2) = read(q[2], q[3], -std::f64::consts::FRAC_PI_2);
-        let u = SVector::<f64, 1>::new(vk);
-        rec.push(t, Vector4::new(a1, a2, b1, b2), u);
-        s = Rk4::new(h)
-            .integrate_steps(truth, &s, t, sub, |_, _, _| u, |_, _| {})
-            .unwrap()
-            .state;
-    }
-    rec
-}
-
 fn main() {
     let n = Lab::default();
-    let truth = Lab {
-        J1: n.J1 * 1.25,
-        J2p: n.J2p * 0.8,
-        J2n: n.J2n * 0.8,
-        b1: n.b1 * 1.3,
-        b2: n.b2 * 0.75,
-        ..n
-    };
-    let excitation = Excitation {
-        kind: Kind::Multisine,
-        u_max: 5.0,
-        t_end: 10.0,
-        rate: RATE,
-        f_low: 0.2,
-        f_high: 5.0,
-    };
-    let v: Vec<f64> = excitation.samples(1).1.into_iter().map(|u| u[0]).collect();
-    let rec = record(&truth, &v);
-    let known: Vec<(String, f64)> = [
-        ("m1", truth.m1),
-        ("l1", truth.l1),
-        ("L1", truth.L1),
-        ("m2", truth.m2),
-        ("l2", truth.l2),
-        ("kt", truth.kt),
-        ("km", truth.km),
-        ("Rm", truth.Rm),
-        ("g", truth.g),
-    ]
-    .iter()
-    .map(|(k, x)| (k.to_string(), *x))
-    .collect();
-    let fit = Some(
-        ["J1", "J2p", "J2n", "b1", "b2"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-    );
+    let truth = rig::truth();
+    let v = rig::excitation(10.0);
+    let rec = rig::record(&truth, &v, RATE, 2048);
+    let (known, fit) = (rig::known(&truth), rig::fit_list());
     let whole = Options {
         known: known.clone(),
         fit: fit.clone(),
