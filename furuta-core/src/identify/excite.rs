@@ -30,45 +30,96 @@ pub struct Excitation {
     pub f_high: f64,
 }
 
+/// Why an [`Excitation`] is unusable: the setting at fault, its value and the reason.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExcitationError {
+    /// The field's name (`u_max`, `t_end`, `rate`, `f_low`, `f_high`).
+    pub setting: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// Why it is refused.
+    pub message: String,
+}
+
+impl core::fmt::Display for ExcitationError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} = {}: {}", self.setting, self.value, self.message)
+    }
+}
+
+impl std::error::Error for ExcitationError {}
+
 impl Excitation {
-    /// Why the settings are unusable, if they are.
-    pub fn check(&self) -> Result<(), String> {
+    /// Why the settings are unusable, if they are: the setting at fault (its field's name)
+    /// and the reason.
+    ///
+    /// # Errors
+    /// A limit, duration or rate that is not positive and finite, a band that is not
+    /// `0 < f_low < f_high` or reaches above the Nyquist frequency, a multisine too short for any
+    /// harmonic in the band.
+    pub fn check(&self) -> Result<(), ExcitationError> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
+        let fail = |setting: &'static str, value: f64, message: String| {
+            Err(ExcitationError {
+                setting,
+                value,
+                message,
+            })
+        };
         if !positive(self.u_max) {
-            return Err(format!(
-                "the input limit must be positive, not {}",
-                self.u_max
-            ));
+            return fail(
+                "u_max",
+                self.u_max,
+                "the input limit must be positive".into(),
+            );
         }
-        if !positive(self.t_end) || !positive(self.rate) {
-            return Err(format!(
-                "the duration and the rate must be positive, not {} s and {} Hz",
-                self.t_end, self.rate
-            ));
+        if !positive(self.t_end) {
+            return fail("t_end", self.t_end, "the duration must be positive".into());
         }
-        if !(positive(self.f_low) && self.f_high > self.f_low && self.f_high.is_finite()) {
-            return Err(format!(
-                "the band must be 0 < f_low < f_high, not {} to {} Hz",
-                self.f_low, self.f_high
-            ));
+        if !positive(self.rate) {
+            return fail("rate", self.rate, "the sample rate must be positive".into());
+        }
+        if !positive(self.f_low) {
+            return fail(
+                "f_low",
+                self.f_low,
+                "the band's bottom must be positive".into(),
+            );
+        }
+        if !(self.f_high > self.f_low && self.f_high.is_finite()) {
+            return fail(
+                "f_high",
+                self.f_high,
+                format!(
+                    "the band must be f_low < f_high, with f_low = {} Hz",
+                    self.f_low
+                ),
+            );
         }
         if self.f_high > 0.5 * self.rate {
-            return Err(format!(
-                "the band's top {} Hz is above the Nyquist frequency {} Hz of the rate",
+            return fail(
+                "f_high",
                 self.f_high,
-                0.5 * self.rate
-            ));
+                format!(
+                    "the band's top is above the Nyquist frequency {} Hz of the rate",
+                    0.5 * self.rate
+                ),
+            );
         }
         let first = (self.f_low * self.t_end).ceil().max(1.0);
         if self.kind == Kind::Multisine && (self.f_high * self.t_end).floor() < first {
-            return Err(format!(
-                "a multisine of {} s has harmonics of {} Hz only, none from {} to {} Hz: \
-                 lengthen the run or widen the band",
+            return fail(
+                "t_end",
                 self.t_end,
-                1.0 / self.t_end,
-                self.f_low,
-                self.f_high
-            ));
+                format!(
+                    "a multisine of {} s has harmonics of {} Hz only, none from {} to {} Hz: \
+                     lengthen the run or widen the band",
+                    self.t_end,
+                    1.0 / self.t_end,
+                    self.f_low,
+                    self.f_high
+                ),
+            );
         }
         Ok(())
     }

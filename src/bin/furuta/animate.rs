@@ -16,7 +16,7 @@ use furuta::Model;
 
 use super::flags::{Params, ParamsArg};
 use super::state;
-use super::values::{csv_lines, numbers};
+use super::values::{csv_lines, numbers, CsvRow};
 use super::{unknown_model, Failure};
 
 /// Frames a page holds at most; longer runs are thinned evenly (the last frame always kept).
@@ -196,25 +196,8 @@ where
         .collect();
     let mut frames = Vec::new();
     for (number, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let cell = |c: usize| -> Result<f64, Failure> {
-            let s = cells.get(c).ok_or_else(|| {
-                bad(format!(
-                    "line {}: {} cells, the header has {}",
-                    number + 1,
-                    cells.len(),
-                    header.len()
-                ))
-            })?;
-            match s.parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(x),
-                _ => Err(bad(format!(
-                    "line {}: '{s}' (column {}) is not a finite number",
-                    number + 1,
-                    header[c]
-                ))),
-            }
-        };
+        let row = CsvRow::new(number, line, &header);
+        let cell = |c: usize| row.number(c).map_err(bad);
         let q = q_cols
             .iter()
             .map(|&c| cell(c))

@@ -21,7 +21,7 @@ use furuta::{Manifold, Model};
 
 use super::flags::{Params, ParamsArg};
 use super::state::{self, Link};
-use super::values::{create, csv_lines, numbers};
+use super::values::{create, csv_lines, numbers, CsvRow};
 use super::{unknown_model, Failure};
 
 /// Arguments of `estimate`.
@@ -222,29 +222,19 @@ fn read(
         u: Vec::new(),
     };
     for (i, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let cells = CsvRow::new(i, line, &header);
         if cells.len() != header.len() {
             return Err(bad(format!(
                 "line {}: {} cells, the header has {}",
-                i + 1,
+                cells.line(),
                 cells.len(),
                 header.len()
             )));
         }
-        let mut row = Vec::with_capacity(cols.len());
-        for &c in &cols {
-            match cells[c].parse::<f64>() {
-                Ok(v) if v.is_finite() => row.push(v),
-                _ => {
-                    return Err(bad(format!(
-                        "line {}: '{}' in column '{}' is not a finite number",
-                        i + 1,
-                        cells[c],
-                        header[c]
-                    )))
-                }
-            }
-        }
+        let row = cols
+            .iter()
+            .map(|&c| cells.number(c).map_err(bad))
+            .collect::<Result<Vec<f64>, Failure>>()?;
         let t = row[0];
         if let Some(&last) = rec.t.last() {
             let step = t - last;

@@ -62,8 +62,15 @@ pub fn run(args: &ExciteArgs) -> Result<(), Failure> {
         f_low: args.f_low,
         f_high: args.f_high,
     };
-    e.check()
-        .map_err(|m| Failure::Usage(format!("excite: {m}")))?;
+    // The settings are the flags: `u_max` is `--u-max`.
+    e.check().map_err(|e| {
+        Failure::Usage(format!(
+            "--{} {}: {}",
+            e.setting.replace('_', "-"),
+            e.value,
+            e.message
+        ))
+    })?;
     let names =
         furuta::models::visit(&args.model, Names).ok_or_else(|| unknown_model(&args.model))?;
     let (t, u) = e.samples(names.len());

@@ -55,6 +55,55 @@ pub fn create(flag: &str, path: &Path) -> Result<File, Failure> {
     })
 }
 
+/// One data line of a CSV a command reads, with the header it is read against.
+pub struct CsvRow<'a, 'h> {
+    index: usize,
+    cells: Vec<&'a str>,
+    header: &'h [&'h str],
+}
+
+impl<'a, 'h> CsvRow<'a, 'h> {
+    /// The line at `index` (0-based, as [`csv_lines`] numbers it), split into trimmed cells.
+    pub fn new(index: usize, line: &'a str, header: &'h [&'h str]) -> Self {
+        CsvRow {
+            index,
+            cells: line.split(',').map(str::trim).collect(),
+            header,
+        }
+    }
+
+    /// The line's number in the file, 1-based, for messages.
+    pub fn line(&self) -> usize {
+        self.index + 1
+    }
+
+    /// How many cells the line has.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// The finite number in column `c`, or a message naming the line and the column (a line
+    /// too short for `c` is named by its count of cells against the header's).
+    pub fn number(&self, c: usize) -> Result<f64, String> {
+        let Some(s) = self.cells.get(c) else {
+            return Err(format!(
+                "line {}: {} cells, the header has {}",
+                self.line(),
+                self.cells.len(),
+                self.header.len()
+            ));
+        };
+        match s.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!(
+                "line {}: '{s}' in column '{}' is not a finite number",
+                self.line(),
+                self.header.get(c).copied().unwrap_or("?")
+            )),
+        }
+    }
+}
+
 /// The CSV `text`: its header's trimmed names, and the other non-empty lines with their line
 /// index (from 0, the header's included); `None` when it has no non-empty line.
 pub fn csv_lines(text: &str) -> Option<(Vec<&str>, impl Iterator<Item = (usize, &str)>)> {

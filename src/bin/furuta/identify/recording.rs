@@ -5,6 +5,7 @@ use furuta::nalgebra::SVector;
 use furuta::{Manifold, Model};
 
 use super::super::state;
+use super::super::values::{csv_lines, CsvRow};
 use super::super::Failure;
 
 /// Where each part of a sample is in a row.
@@ -68,34 +69,12 @@ where
     M: Model<NQ, NU, Scalar = f64>,
 {
     let bad = |msg: String| Failure::Usage(format!("--data {csv}: {msg}"));
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| bad("empty".into()))?;
-    let header: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (header, lines) = csv_lines(text).ok_or_else(|| bad("empty".into()))?;
     let cols = columns::<M, NQ, NU>(&header).map_err(bad)?;
     let mut rec = Recording::default();
     for (number, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let cell = |c: usize| -> Result<f64, Failure> {
-            let s = cells.get(c).ok_or_else(|| {
-                bad(format!(
-                    "line {}: {} cells, the header has {}",
-                    number + 1,
-                    cells.len(),
-                    header.len()
-                ))
-            })?;
-            match s.parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(x),
-                _ => Err(bad(format!(
-                    "line {}: '{s}' (column {}) is not a finite number",
-                    number + 1,
-                    header[c]
-                ))),
-            }
-        };
+        let row = CsvRow::new(number, line, &header);
+        let cell = |c: usize| row.number(c).map_err(bad);
         let mut q = Vec::with_capacity(NQ);
         for l in &cols.links {
             match l {

@@ -4,6 +4,7 @@
 use clap::ValueEnum;
 use furuta::nalgebra::SVector;
 
+use super::super::values::{csv_lines, CsvRow};
 use super::super::Failure;
 
 /// How the input runs between the file's samples.
@@ -29,12 +30,7 @@ impl<const NU: usize> Replay<NU> {
     /// `u2`, … also accepted).
     pub fn read(path: &str, text: &str, names: &[&str], between: Between) -> Result<Self, Failure> {
         let bad = |m: String| Failure::Usage(format!("--u-file {path}: {m}"));
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let (_, header) = lines.next().ok_or_else(|| bad("empty".into()))?;
-        let header: Vec<&str> = header.split(',').map(str::trim).collect();
+        let (header, lines) = csv_lines(text).ok_or_else(|| bad("empty".into()))?;
         let col = |n: &str| header.iter().position(|h| *h == n);
         let tc = col("t").ok_or_else(|| bad("no column 't'".into()))?;
         let cols: Vec<usize> = names
@@ -48,17 +44,8 @@ impl<const NU: usize> Replay<NU> {
             .collect::<Result<_, _>>()?;
         let (mut t, mut u) = (Vec::new(), Vec::new());
         for (number, line) in lines {
-            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-            let cell = |c: usize| -> Result<f64, Failure> {
-                match cells.get(c).map(|s| s.parse::<f64>()) {
-                    Some(Ok(x)) if x.is_finite() => Ok(x),
-                    _ => Err(bad(format!(
-                        "line {}: column {} is missing or not a finite number",
-                        number + 1,
-                        header[c]
-                    ))),
-                }
-            };
+            let row = CsvRow::new(number, line, &header);
+            let cell = |c: usize| row.number(c).map_err(bad);
             let tk = cell(tc)?;
             if let Some(&last) = t.last() {
                 if tk <= last {
