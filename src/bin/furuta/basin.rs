@@ -500,6 +500,30 @@ impl Job {
     }
 }
 
+impl Job {
+    /// The heat map's title: the model, the LQR's equilibrium, the limit and the digital loop.
+    fn title(&self, name: &str, u_max: &[f64]) -> String {
+        let limit: Vec<String> = u_max.iter().map(|x| format!("{x:.4}")).collect();
+        let sampled = self
+            .digital
+            .map(|d| {
+                let counts = match d.sensing {
+                    furuta::control::Sensing::Encoders { counts, .. } => {
+                        format!(", {counts} counts")
+                    }
+                    _ => String::new(),
+                };
+                format!(", {} Hz{counts}", 1.0 / d.sampling.period)
+            })
+            .unwrap_or_default();
+        format!(
+            "{name}: LQR at {}, |u| <= {}{sampled}",
+            self.at.describe(),
+            limit.join(",")
+        )
+    }
+}
+
 impl Visitor for Job {
     type Output = Result<(), Failure>;
 
@@ -549,26 +573,7 @@ impl Visitor for Job {
 
         if let Some((path, format)) = &self.plot {
             let data = HeatMap {
-                title: format!(
-                    "{name}: LQR at {}, |u| <= {}{}",
-                    self.at.describe(),
-                    u_max
-                        .iter()
-                        .map(|x| format!("{x:.4}"))
-                        .collect::<Vec<_>>()
-                        .join(","),
-                    self.digital
-                        .map(|d| format!(
-                            ", {} Hz{}",
-                            1.0 / d.sampling.period,
-                            match d.sensing {
-                                furuta::control::Sensing::Encoders { counts, .. } =>
-                                    format!(", {counts} counts"),
-                                _ => String::new(),
-                            }
-                        ))
-                        .unwrap_or_default()
-                ),
+                title: self.title(name, u_max.as_slice()),
                 x_name: names[i].clone(),
                 y_name: names[j].clone(),
                 x_range: plane.ranges.0,
