@@ -11,7 +11,7 @@ use std::cell::Cell;
 use furuta::analysis::Equilibrium;
 use furuta::control::{
     digital_swing_up, feasibility, smallest_limit, tilted_hanging, Controller, DigitalDesign,
-    Observer, Sensing,
+    DigitalSwingUp, Observer, Sensing,
 };
 use furuta::estimate::DEFAULT_Q_NOISE;
 use furuta::integrate::{FixedStep, Rk4};
@@ -31,10 +31,10 @@ struct Outcome {
 
 fn run(
     m: &Lab,
+    c: &DigitalSwingUp<Lab, 4, 1>,
     design: &DigitalDesign<1>,
     t_end: f64,
 ) -> Result<Outcome, Box<dyn std::error::Error>> {
-    let (c, _) = digital_swing_up(m, design)?;
     let s0 = tilted_hanging(m, 0.05)?;
     let h = design.period / 4.0;
     let (from, late) = (Cell::new(None::<f64>), Cell::new(0.0f64));
@@ -118,7 +118,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 q: None,
                 r: None,
             };
-            let (_, region) = digital_swing_up(&m, &design)?;
+            let (c, region) = digital_swing_up(&m, &design)?;
             if name == "extended Kalman filter" {
                 println!(
                     "catch region{}: c = {:.2} (c* = {:.2}, shrunk {} times, grown {} times; {} points \
@@ -134,7 +134,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     region.excursion
                 );
             }
-            let o = run(&m, &design, t_end)?;
+            let o = run(&m, &c, &design, t_end)?;
             let from = o
                 .balanced_from
                 .map_or("never".to_string(), |t| format!("{t:.3} s"));

@@ -28,18 +28,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or_else(|| "swing-up.png".into());
     let m = Conventional::new();
     let u_max = default_torque_limit(&m)?;
-    let limit = SVector::<f64, 1>::new(u_max);
-    let up = Equilibrium::inverted(&m)?;
-    let lqr = LocalLqr::design(&m, &up, &DMatrix::identity(4, 4), &DMatrix::identity(1, 1))?
-        .with_free_link(&m, 0)?;
-    let swing = EnergySwingUp::new(&m, &up.q, limit)?;
-    let sup = Supervisor::new(swing.clone(), lqr, limit, 1e-3);
-    let a: f64 = 0.05;
-    let s0 = State::for_model(
-        &m,
-        Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
-        Vector4::zeros(),
-    )?;
+    let (sup, s0) = design(&m, u_max)?;
+    let swing = sup.swing_up.clone();
     let rows = RefCell::new(Vec::<Row>::new());
     let mut arm = 0.0f64;
     let mut last = 0.0f64;
@@ -130,10 +120,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// The shipped pendulum's design (LQR of identity weights with the arm free, the supervisor at
-/// 1 kHz, the default gains) on `m` at `limit`, from 0.05 rad off hanging at rest, 30 s of LGVI:
-/// whether the tilt stays within 8° over the last 3 s.
-fn balanced(m: &Conventional, limit: f64) -> Result<bool, Box<dyn std::error::Error>> {
+/// The shipped pendulum's design on `m` at `limit` (LQR of identity weights with the arm free,
+/// the default energy swing-up, the supervisor at 1 kHz), and the start 0.05 rad off hanging at
+/// rest.
+#[allow(clippy::type_complexity)]
+fn design(
+    m: &Conventional,
+    limit: f64,
+) -> Result<
+    (
+        Supervisor<EnergySwingUp<Conventional, 4, 1>, 4, 1>,
+        State<4>,
+    ),
+    Box<dyn std::error::Error>,
+> {
     let up = Equilibrium::inverted(m)?;
     let lqr = LocalLqr::design(m, &up, &DMatrix::identity(4, 4), &DMatrix::identity(1, 1))?
         .with_free_link(m, 0)?;
@@ -145,6 +145,13 @@ fn balanced(m: &Conventional, limit: f64) -> Result<bool, Box<dyn std::error::Er
         Vector4::new(1.0, 0.0, a.sin(), -a.cos()),
         Vector4::zeros(),
     )?;
+    Ok((sup, s0))
+}
+
+/// [`design`] on `m` at `limit`, 30 s of LGVI: whether the tilt stays within 8° over the last
+/// 3 s.
+fn balanced(m: &Conventional, limit: f64) -> Result<bool, Box<dyn std::error::Error>> {
+    let (sup, s0) = design(m, limit)?;
     let mut late = 0.0f64;
     Lgvi::new(1e-3).integrate_steps(m, &s0, 0.0, 30_000, sup.law(), |t, s| {
         if t >= 27.0 {

@@ -2,62 +2,19 @@
 //! reads it back; the estimates are checked against the run's true states, and bad recordings
 //! and flags are refused with one clear line.
 
+#[path = "common/cli.rs"]
+mod cli;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_furuta");
-
-fn furuta(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the furuta binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
-}
-
-/// A fresh directory for one test's files.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-estimate-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("the scratch directory is created");
-    dir
-}
-
-/// A usage error: exit status 2 and one `error:` line mentioning `needle`.
-fn assert_usage(o: &Output, needle: &str) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
-}
-
-/// A CSV with a header, as columns by name.
-fn columns(path: &Path) -> HashMap<String, Vec<f64>> {
-    let text = std::fs::read_to_string(path).expect("the CSV is written");
-    let mut lines = text.lines();
-    let names: Vec<String> = lines
-        .next()
-        .expect("a header")
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-    for line in lines {
-        for (c, v) in cols.iter_mut().zip(line.split(',')) {
-            c.push(v.parse().expect("a number"));
-        }
-    }
-    names.into_iter().zip(cols).collect()
-}
+use cli::{assert_usage, columns, furuta, scratch, stderr};
 
 /// A free swing of the conventional pendulum from 37° off hanging, its arm turning at 1 rad/s,
 /// integrated at 0.4 ms and recorded at 500 Hz by 2048-count encoders: (dir, run, recording).
 fn recording(name: &str) -> (PathBuf, PathBuf, PathBuf) {
-    let dir = scratch(name);
+    let dir = scratch(&format!("estimate-{name}"));
     let (run, meas) = (dir.join("run.csv"), dir.join("m.csv"));
     let o = furuta(&[
         "simulate",

@@ -2,52 +2,12 @@
 //! `furuta simulate --u-file` replays it on the lab model, and `furuta identify` fits the
 //! recording back to the parameters it was made with; and the bad input of each.
 
-use std::collections::HashMap;
+#[path = "common/cli.rs"]
+mod cli;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_furuta");
-
-fn furuta(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the furuta binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
-}
-
-/// A fresh directory for one test's files.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-identify-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("the scratch directory is created");
-    dir
-}
-
-/// A usage error: exit status 2 and one `error:` line mentioning `needle`.
-fn assert_usage(o: &Output, needle: &str) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
-}
-
-/// A CSV with a header, as columns by name.
-fn columns(path: &Path) -> HashMap<String, Vec<f64>> {
-    let text = std::fs::read_to_string(path).expect("the CSV is written");
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), vec![])).collect();
-    for line in lines {
-        for (h, x) in header.iter().zip(line.split(',')) {
-            cols.get_mut(h).unwrap().push(x.parse().unwrap());
-        }
-    }
-    cols
-}
+use cli::{assert_usage, columns, furuta, scratch, stderr};
 
 /// The lab model's parameters that a lab measures with a ruler, a scale and a datasheet.
 const KNOWN: &str =
@@ -94,7 +54,7 @@ fn recording(dir: &Path) -> (PathBuf, PathBuf) {
 
 #[test]
 fn excite_replay_and_identify_recover_the_parameters_of_the_run() {
-    let dir = scratch("fit");
+    let dir = scratch("identify-fit");
     let (u, run) = recording(&dir);
     let (u, run) = (columns(&u), columns(&run));
     // The excitation respects its limit and samples at the default 500 Hz.
@@ -143,7 +103,7 @@ fn excite_replay_and_identify_recover_the_parameters_of_the_run() {
 
 #[test]
 fn bad_recordings_names_and_input_files_are_refused() {
-    let dir = scratch("errors");
+    let dir = scratch("identify-errors");
     let (u, run) = recording(&dir);
     let (u, run) = (u.to_str().unwrap(), run.to_str().unwrap());
     let identify = |data: &str, extra: &[&str]| {

@@ -26,10 +26,14 @@ macro_rules! model_snapshots {
                     let src = <Model>::GENERATED_RUST;
                     // The generated source is valid Rust and straight-line: no loops, no
                     // allocation, no trigonometry.
-                    // (`for ` is a loop where a formatted line begins with it; `impl … for` is not.)
-                    let mut lines = src.lines().map(str::trim_start);
+                    // A loop is a code line (not a doc comment) that begins with `for ` or
+                    // holds `for … in`; `impl … for Model` is not one.
+                    let mut code = src
+                        .lines()
+                        .map(str::trim_start)
+                        .filter(|l| !l.starts_with("//"));
                     assert!(
-                        !lines.any(|l| l.starts_with("for ") || (l.contains(" for ") && l.contains(" in "))),
+                        !code.any(|l| l.starts_with("for ") || (l.contains(" for ") && l.contains(" in "))),
                         "generated code contains a `for` loop"
                     );
                     for banned in ["while ", "loop {", "Vec<", "vec!", "Box<", ".sin()", ".cos()", "atan", ".sqrt()"] {

@@ -118,18 +118,8 @@ pub fn run<'py>(
     refine: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (t, q, u) = (values(t, "t")?, values(q, "q")?, values(u, "u")?);
-    let mut known_list = Vec::new();
-    if let Some(k) = known {
-        for (key, v) in k.iter() {
-            let key: String = key.extract()?;
-            let v: f64 = v
-                .extract()
-                .map_err(|_| value_error(format!("known value of {key} is not a number")))?;
-            known_list.push((key, v));
-        }
-    }
     let options = Options {
-        known: known_list,
+        known: super::parameter_dict(known)?,
         fit,
         smoothing: Smoothing {
             window: smoothing.0,

@@ -419,6 +419,19 @@ impl Visitor for Jacobian<'_> {
 }
 
 /// A parameter value from Python: a real number (not a bool).
+/// A dict of parameter values by name (keyword arguments, `known=`) as pairs, each value checked
+/// by [`parameter_value`].
+pub(crate) fn parameter_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, f64)>> {
+    let mut out = Vec::new();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            out.push((key.clone(), parameter_value(&key, &v)?));
+        }
+    }
+    Ok(out)
+}
+
 fn parameter_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
     if v.is_instance_of::<PyBool>() {
         return Err(value_error(format!(
@@ -661,13 +674,7 @@ impl Model {
     /// `m.with_params(**fit["params"])`; the constructor's checks.
     #[pyo3(signature = (**params))]
     fn with_params(&self, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut given = Vec::new();
-        if let Some(params) = params {
-            for (k, v) in params.iter() {
-                let key: String = k.extract()?;
-                given.push((key.clone(), parameter_value(&key, &v)?));
-            }
-        }
+        let given = parameter_dict(params)?;
         let values = self.visit(SetParameters(given)).map_err(value_error)?;
         Ok(Model {
             info: self.info,
