@@ -505,7 +505,7 @@ where
     json_names(&mut s, state::meta::<M, NQ, NU>().torques);
     // Each input's unit (N m for a torque, V for a motor voltage; empty when not known).
     s.push_str(",\"units\":");
-    json_names(&mut s, &input_units::<M, NQ, NU>());
+    json_names(&mut s, &state::input_units::<M, NQ, NU>());
     s.push_str(",\"t\":");
     json_numbers(&mut s, kept.iter().map(|&k| frames[k].t));
     s.push_str(",\"x\":");
@@ -541,16 +541,3 @@ where
 
 /// The page template: `__TITLE__` and `__DATA__` are filled in.
 const PAGE: &str = include_str!("animate.html");
-
-/// The unit of each input of `M`: the model's `INPUT_UNITS` (`N m` for a torque, `V` for a
-/// motor voltage), or `N m or V` for each input of a model that does not say.
-pub fn input_units<M, const NQ: usize, const NU: usize>() -> Vec<&'static str>
-where
-    M: Model<NQ, NU, Scalar = f64>,
-{
-    if M::INPUT_UNITS.len() == NU {
-        M::INPUT_UNITS.to_vec()
-    } else {
-        vec!["N m or V"; NU]
-    }
-}

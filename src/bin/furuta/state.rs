@@ -26,6 +26,19 @@ pub struct Meta {
     pub masses: &'static [&'static str],
 }
 
+/// The unit of each input of `M`: the model's `INPUT_UNITS` (`N m` for a torque, `V` for a
+/// motor voltage), or `N m or V` for each input of a model that does not say.
+pub fn input_units<M, const NQ: usize, const NU: usize>() -> Vec<&'static str>
+where
+    M: Model<NQ, NU, Scalar = f64>,
+{
+    if M::INPUT_UNITS.len() == NU {
+        M::INPUT_UNITS.to_vec()
+    } else {
+        vec!["N m or V"; NU]
+    }
+}
+
 /// The [`Meta`] of `M`.
 pub fn meta<M, const NQ: usize, const NU: usize>() -> Meta
 where

@@ -145,7 +145,7 @@ impl Sim {
         let names = sink::component_names("q", links);
         // Inputs are drawn when the run has any (a controller, --u, --u-file or a motor).
         let inputs: Vec<String> = if torqued {
-            let units = animate::input_units::<M, NQ, NU>();
+            let units = state::input_units::<M, NQ, NU>();
             state::meta::<M, NQ, NU>()
                 .torques
                 .iter()
