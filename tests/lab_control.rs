@@ -8,12 +8,12 @@ use std::cell::Cell;
 
 use furuta::control::{
     catch_region, digital_swing_up, feasibility, smallest_limit, tilted_hanging, Controller,
-    DigitalDesign, LocalLqr, Mode, Observer, Sensing,
+    DigitalDesign, Mode, Observer, Sensing,
 };
 use furuta::estimate::DEFAULT_Q_NOISE;
 use furuta::integrate::{FixedStep, Rk4};
 use furuta::models::Lab;
-use furuta::nalgebra::{DMatrix, SVector, Vector1, Vector4};
+use furuta::nalgebra::{SVector, Vector1, Vector4};
 use furuta::state::State;
 use furuta::Model;
 
@@ -197,26 +197,25 @@ fn feasibility_matches_the_measured_shortfall() {
 }
 
 /// Inside the catch region the saturated sampled LQR brings the state to upright: 200 points
-/// drawn inside the level set (not only on it, as the region's own check), each run 3 s.
+/// drawn inside the level set (not only on it, as the region's own check), each run 3 s. The
+/// LQR is the digital design's, with the arm free: the supervisor engages it (the arm's angle
+/// measured from where it is) before reading the cost, so the region is the slice of the level
+/// set with the arm's angle zero, and the points are drawn in that slice.
 #[test]
 fn the_catch_region_is_caught() {
     let m = light();
     let period = 1.0 / RATE;
-    let up = furuta::analysis::Equilibrium::inverted(&m).unwrap();
-    let lin = up.linearize(&m).unwrap();
-    let lqr = LocalLqr::from_linearization_sampled(
-        <Lab as Model<4, 1>>::MANIFOLDS,
-        &lin,
-        &DMatrix::identity(4, 4),
-        &DMatrix::identity(1, 1),
-        period,
-    )
-    .unwrap();
     let u_max = Vector1::new(10.0);
-    let region = catch_region(&m, &lqr, &u_max, period);
-    assert!(region.level > 0.0 && region.level <= region.unsaturated);
-    let chol = lqr.lqr().s.clone().cholesky().unwrap();
-    let lt = chol.l().transpose();
+    let (c, region) = digital_swing_up(&m, &design(10.0, false, KALMAN)).unwrap();
+    let lqr = c.inner.lqr.clone();
+    assert_eq!(lqr.free_coordinates(), vec![0], "the arm is free");
+    // The same level from the region's own function.
+    assert_eq!(catch_region(&m, &lqr, &u_max, period), region);
+    assert!(region.level > 0.0);
+    let s = &lqr.lqr().s;
+    let kept = [1, 2, 3];
+    let slice = s.select_rows(&kept).select_columns(&kept);
+    let lt = slice.cholesky().unwrap().l().transpose();
     let mut seed = 17u64;
     let mut uniform = || {
         seed = seed
@@ -225,13 +224,15 @@ fn the_catch_region_is_caught() {
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     for _ in 0..200 {
-        let z = furuta::nalgebra::DVector::from_fn(4, |_, _| uniform() - 0.5);
-        let r = uniform().powf(0.25);
-        let x = lt
+        let z = furuta::nalgebra::DVector::from_fn(3, |_, _| uniform() - 0.5);
+        let r = uniform().cbrt();
+        let y = lt
             .clone()
             .solve_upper_triangular(&(z.normalize() * r))
             .unwrap()
             * region.level.sqrt();
+        let x = furuta::nalgebra::DVector::from_fn(4, |i, _| if i == 0 { 0.0 } else { y[i - 1] });
+        assert!((x.dot(&(s * &x)) - r * r * region.level).abs() < 1e-9 * region.level);
         let (q, qd) = lqr.from_local(&x).unwrap();
         let s0 = State::new_projected(<Lab as Model<4, 1>>::MANIFOLDS, q, qd).unwrap();
         let held = furuta::control::ZeroOrderHold::new(
@@ -243,6 +244,73 @@ fn the_catch_region_is_caught() {
             .unwrap();
         assert!(tilt(run.state.q()) < 1e-3, "{x}");
     }
+}
+
+/// The goal's robustness on furuta's own plant (the MuJoCo version is
+/// `python/tests/test_lab_control.py`): the controller designed on the nominal light-damping
+/// model, 10 V, 500 Hz, 2048-count encoders, the EKF in the loop, holds at least 18 of 20 rigs
+/// whose masses, inertias, damping and motor constants are drawn within ±20 % (seeded here,
+/// independently of the Python draws): balanced within 6 s, held to 20 s, at most 3 switches.
+#[test]
+fn twenty_rigs_within_20_percent_are_swung_up_and_held() {
+    let nominal = light();
+    let (c, _) = digital_swing_up(&nominal, &design(10.0, false, KALMAN)).unwrap();
+    let mut seed = 2026u64;
+    let mut factor = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        0.8 + 0.4 * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut held = 0;
+    for _ in 0..20 {
+        let n = &nominal;
+        let j2 = factor();
+        let plant = Lab {
+            m1: n.m1 * factor(),
+            J1: n.J1 * factor(),
+            m2: n.m2 * factor(),
+            J2p: n.J2p * j2,
+            J2n: n.J2n * j2,
+            b1: n.b1 * factor(),
+            b2: n.b2 * factor(),
+            kt: n.kt * factor(),
+            km: n.km * factor(),
+            Rm: n.Rm * factor(),
+            ..*n
+        };
+        c.reset();
+        let s0 = tilted_hanging(&plant, 0.05).unwrap();
+        let h = 0.25 / RATE;
+        let from = Cell::new(None::<f64>);
+        Rk4::new(h)
+            .integrate_steps(
+                &plant,
+                &s0,
+                0.0,
+                (20.0 / h).round() as usize,
+                c.law(),
+                |t, s| {
+                    if tilt(s.q()) <= 0.01 {
+                        from.set(from.get().or(Some(t)));
+                    } else {
+                        from.set(None);
+                    }
+                },
+            )
+            .unwrap();
+        let ok = from.get().is_some_and(|t| t <= 6.0) && c.inner.switches() <= 3;
+        eprintln!(
+            "rig m2 x{:.3} J2 x{j2:.3} kt x{:.3}: balanced from {:?}, {} switches",
+            plant.m2 / n.m2,
+            plant.kt / n.kt,
+            from.get(),
+            c.inner.switches()
+        );
+        held += usize::from(ok);
+    }
+    eprintln!("robustness on furuta's plant: {held} of 20 held");
+    assert!(held >= 18, "{held} of 20");
 }
 
 #[test]

@@ -21,8 +21,8 @@ import mujoco_rig as rig_module  # noqa: E402  (after the importorskip)
 RATE = 500.0
 COUNTS = 2048
 LIGHT = {"b1": 2.7e-4, "b2": 5e-5}
-#: Draws of the robustness check run here (the example runs all 20).
-ROBUST_DRAWS = int(os.environ.get("FURUTA_ROBUST_DRAWS", "3"))
+#: Draws of the robustness check (all 20 of the goal unless set lower).
+ROBUST_DRAWS = int(os.environ.get("FURUTA_ROBUST_DRAWS", "20"))
 
 
 def swing_on_rig(plant_params, controller, t_end=20.0, timestep=2e-4):
@@ -105,9 +105,9 @@ def test_robust_to_plus_minus_20_percent():
         t, switches, _ = swing_on_rig(p, c)
         if held(t, switches):
             n_held += 1
-    # 18 of 20 is the goal, not met (9 of 20 measured, docs/control.md); of the first few draws at
-    # most one may fail, a guard against regressions.
-    assert n_held >= len(draws) - max(1, (2 * len(draws)) // 20), (n_held, len(draws))
+    # The goal: 18 of 20 (20 measured, docs/control.md); of fewer draws, the same share.
+    print(f"robustness on MuJoCo: {n_held} of {len(draws)} held")
+    assert n_held >= len(draws) - (2 * len(draws)) // 20, (n_held, len(draws))
 
 
 def test_simulate_runs_the_same_controller_natively():

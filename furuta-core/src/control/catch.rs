@@ -99,14 +99,27 @@ where
         samples: 0,
         excursion: 1.0,
     };
-    let Some(chol) = s.clone().cholesky() else {
+    // The supervisor engages the LQR (recentring every free link on its direction) before it
+    // reads the cost, so it catches only states whose free links' angles are zero: the level
+    // set is checked on that slice.
+    let free = lqr.free_coordinates();
+    let kept: Vec<usize> = (0..n).filter(|i| !free.contains(i)).collect();
+    let slice = s.select_rows(&kept).select_columns(&kept);
+    let Some(chol) = slice.cholesky() else {
         region.level = 0.0;
         return region;
     };
     let lt = chol.l().transpose();
-    let directions: Vec<DVector<f64>> = sphere_points(n, CATCH_POINTS)
+    let directions: Vec<DVector<f64>> = sphere_points(kept.len(), CATCH_POINTS)
         .into_iter()
         .filter_map(|z| lt.clone().solve_upper_triangular(&z))
+        .map(|d| {
+            let mut x = DVector::zeros(n);
+            for (&i, v) in kept.iter().zip(d.iter()) {
+                x[i] = *v;
+            }
+            x
+        })
         .collect();
     let check = |level: f64| decrease(model, &lqr, u_max, period, &directions, level);
     for _ in 0..SHRINKS {

@@ -234,6 +234,18 @@ impl<const NQ: usize, const NU: usize> LocalLqr<NQ, NU> {
         Ok(self)
     }
 
+    /// The indices in `ξ` of the free links' angles (see [`LocalLqr::with_free_link`]). At
+    /// [`LocalLqr::engage`] each free link's chart is recentred on its current direction, so a
+    /// state is read with these coordinates zero.
+    #[must_use]
+    pub fn free_coordinates(&self) -> Vec<usize> {
+        self.frames
+            .iter()
+            .filter(|f| self.free.contains(&f.offset))
+            .map(|f| f.col)
+            .collect()
+    }
+
     /// The LQR design: gain `K`, Riccati solution `S`, closed-loop eigenvalues.
     #[must_use]
     pub fn lqr(&self) -> &Lqr {

@@ -46,4 +46,4 @@ pub use sampled::{
     encoder_reading, quantize, Observer, SampledLoop, Sensing, TangentDifference, CUTOFF_FRACTION,
 };
 pub use supervisor::{Mode, Supervisor, CATCH, RELEASE};
-pub use swing_up::{default_input_limit, default_torque_limit, EnergySwingUp};
+pub use swing_up::{default_input_limit, default_torque_limit, EnergySwingUp, PUMP_SHARPNESS};

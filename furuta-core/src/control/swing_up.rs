@@ -15,15 +15,23 @@ use crate::state::offsets;
 /// `½ m2 L2² |q̇2|² + m2 g L2 e3ᵀ·(pendulum direction)`, the energy Åström and Furuta control.
 /// Its target `E* = U(q*)` is the potential energy of the upright configuration `q*` at rest.
 /// The rate at which input `j` changes it, `g_j = ∂Ė_p/∂u_j = (P M(q) P q̇)ᵀ ∂q̈/∂u_j`, is read off
-/// the model's forward dynamics (which are affine in `u`), so the law is generic:
+/// the model's forward dynamics (which are affine in `u`), so the law is generic. It commands the
+/// angular accelerations `a_j` of the links the inputs turn, with `h_j = ∂Ė_p/∂a_j`:
 ///
-/// `u_j = sat_{u_max,j}( k_j (E* − E_p) sign(g_j) − d_j ω_j )`,
+/// `a_j = k_j (E* + margin − E_p) h_j / h_s,j − d_j ω_j`,
 ///
-/// with `ω_j` the angular rate `(S q)ᵀ q̇` of the link input `j` turns (a light damping of the arm
-/// that keeps it from spinning up; `d = 0` is the original law). With `k` large the law is
-/// bang–bang at the limit while the energy gap is large: the pendulum's energy rises by about the
-/// work of the limited torque per swing. Being discontinuous, it is meant to run sampled (inside
-/// a [`Supervisor`](super::Supervisor) or a [`ZeroOrderHold`](super::ZeroOrderHold)).
+/// realised through the forward dynamics and saturated at `u_max` in the input's units, with
+/// `ω_j` the angular rate `(S q)ᵀ q̇` of the link input `j` turns (a light damping of the arm
+/// that keeps it from spinning up; `d = 0` is the original law). Where `h_s,j` (a
+/// [`PUMP_SHARPNESS`]th of `|h_j|` at the bottom of a swing that reaches the top) scales `h_j`,
+/// the input saturates over most of a large swing, as Åström and Furuta's `sign(h_j)` does, and
+/// is linear where `h_j` is small: for a Furuta pendulum `h ∝ ω₂ cos θ₂ = d(sin θ₂)/dt`, whose
+/// mean over a revolution vanishes, so a pendulum circling over the top with a small energy
+/// surplus gets no net push on the arm (the sign's mean push spins the arm up). With `k` large
+/// the law is bang–bang at the limit while the energy gap is large: the pendulum's energy rises
+/// by about the work of the limited torque per swing. Being discontinuous, it is meant to run
+/// sampled (inside a [`Supervisor`](super::Supervisor) or a
+/// [`ZeroOrderHold`](super::ZeroOrderHold)).
 ///
 /// ```
 /// use furuta_core::control::{Controller, EnergySwingUp};
@@ -68,6 +76,9 @@ pub struct EnergySwingUp<M, const NQ: usize, const NU: usize> {
     pub gain: SVector<f64, NU>,
     /// Damping `d_j` of the turned link's rate [rad/s² per rad/s].
     pub damping: SVector<f64, NU>,
+    /// Scales `h_j` of the channels `∂Ė_p/∂a_j`: the law pumps along `h_j / h_s,j` instead of
+    /// `sign(h_j)` (`0`: the sign, the original law).
+    pub scale: SVector<f64, NU>,
 }
 
 impl<M, const NQ: usize, const NU: usize> EnergySwingUp<M, NQ, NU>
@@ -81,7 +92,9 @@ where
     /// torque at rest hanging, so the commanded acceleration reaches `a_j` at a sixth of the
     /// gap; an energy margin of `0.03 ΔU`; damping of the turned links' rates at a tenth of the
     /// fastest natural frequency of the hanging configuration (it keeps the arm slow enough to be
-    /// caught). These were chosen by simulation of the shipped pendulums (docs/control.md).
+    /// caught); the scales `h_s` of the pumping direction from the hanging configuration (see
+    /// [`PUMP_SHARPNESS`]). These were chosen by simulation of the shipped pendulums
+    /// (docs/control.md).
     ///
     /// # Errors
     /// [`ControlError::NoInput`] when the model has no inputs or an input moves no link,
@@ -142,6 +155,7 @@ where
             u_max,
             gain: SVector::zeros(),
             damping: SVector::zeros(),
+            scale: SVector::zeros(),
         };
         // a_ref: the turned link's angular acceleration under the full torque, at rest hanging.
         let (_, accel, _) = swing.channels(&low, &SVector::zeros());
@@ -164,7 +178,53 @@ where
             })
             .unwrap_or(0.0);
         swing.damping = SVector::from_element(0.1 * omega);
+        swing.scale = swing.reference_scale(&low, gap);
         Ok(swing)
+    }
+
+    /// `h_s,j`: a [`PUMP_SHARPNESS`]th of `|h_j|` at the bottom of a swing that carries the
+    /// pendulum to the top (hanging, the unactuated links moving along the direction input `j`
+    /// accelerates them, with kinetic energy `ΔU`); zero (the sign law) where that is zero.
+    fn reference_scale(&self, low: &SVector<f64, NQ>, gap: f64) -> SVector<f64, NU> {
+        let zero = SVector::<f64, NQ>::zeros();
+        let f0 = self.model.forward_dynamics(low, &zero, &SVector::zeros());
+        SVector::<f64, NU>::from_fn(|j, _| {
+            let mut e = SVector::<f64, NU>::zeros();
+            e[j] = 1.0;
+            let mut v =
+                (self.model.forward_dynamics(low, &zero, &e) - f0).component_mul(&self.unactuated);
+            let kinetic = self.model.energy(low, &v) - self.model.potential_energy(low);
+            if !(kinetic.is_finite() && kinetic > 0.0) {
+                return 0.0;
+            }
+            v *= (gap / kinetic).sqrt();
+            let h = self.energy_rates(low, &v)[j].abs();
+            if h.is_finite() {
+                h / PUMP_SHARPNESS
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// `h`: the rate at which each channel changes `E_p`, `∂Ė_p/∂a_j` per unit of the turned
+    /// links' angular accelerations when they can be commanded independently, else `∂Ė_p/∂u_j`.
+    #[must_use]
+    pub fn energy_rates(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
+        let (effect, accel, _) = self.channels(q, qd);
+        match accel.try_inverse() {
+            Some(inv) => inv.transpose() * effect,
+            None => effect,
+        }
+    }
+
+    /// The pumping direction of channel `j`: `h_j / h_s,j`, or `sign(h_j)` without a scale.
+    fn pump(&self, j: usize, h: f64) -> f64 {
+        if self.scale[j] > 0.0 {
+            h / self.scale[j]
+        } else {
+            sign(h)
+        }
     }
 
     /// With damping `d` of each turned link's rate.
@@ -260,18 +320,23 @@ where
             Some(inv) => {
                 let h = inv.transpose() * effect;
                 let target = SVector::<f64, NU>::from_fn(|j, _| {
-                    self.gain[j] * gap * sign(h[j]) - self.damping[j] * omega[j]
+                    self.gain[j] * gap * self.pump(j, h[j]) - self.damping[j] * omega[j]
                 });
                 inv * (target - free_accel)
             }
             // Inputs that share a link: torque level.
             None => SVector::<f64, NU>::from_fn(|j, _| {
-                self.gain[j] * gap * sign(effect[j]) - self.damping[j] * omega[j]
+                self.gain[j] * gap * self.pump(j, effect[j]) - self.damping[j] * omega[j]
             }),
         };
         u.zip_map(&self.u_max, saturate)
     }
 }
+
+/// How sharply the law pumps: `h_s` is this fraction of the largest `|h|` of a swing that
+/// reaches the top, so the pumping direction `h / h_s` saturates the input over most of a large
+/// swing (as the sign law does) and is linear where `h` is small.
+pub const PUMP_SHARPNESS: f64 = 8.0;
 
 fn sign(x: f64) -> f64 {
     if x > 0.0 {
