@@ -44,6 +44,7 @@ pub trait Visitor {
         M: furuta_core::Model<NQ, NU, Scalar = f64>
             + furuta_core::WithScalar<NQ, NU>
             + furuta_core::Regressor<NQ, NU>
+            + furuta_core::batch::BatchModel<NQ, NU>
             + Send
             + Sync
             + 'static;

@@ -46,6 +46,36 @@ def conventional_numpy(p, q, qd, u):
     return out
 
 
+def conventional_energy_numpy(p, q, qd):
+    """Total energies ``(rows,)``: ``T = ½ (J + b p1²) w1² − a p2 w1 w2 + ½ b w2²`` plus
+    ``U = m2 g L2 p2`` (the module's notation), vectorised."""
+    p1, p2 = q[:, 2], q[:, 3]
+    w1 = q[:, 0] * qd[:, 1] - q[:, 1] * qd[:, 0]
+    w2 = p1 * qd[:, 3] - p2 * qd[:, 2]
+    j = (p["m1"] + p["m2"]) * p["L1"] * p["L1"]
+    a = p["m2"] * p["L1"] * p["L2"]
+    b = p["m2"] * p["L2"] * p["L2"]
+    t = 0.5 * (j + b * p1 * p1) * w1 * w1 - a * p2 * w1 * w2 + 0.5 * b * w2 * w2
+    return t + p["m2"] * p["g"] * p["L2"] * p2
+
+
+def conventional_jacobian_numpy(p, q, qd, u, h=1e-6):
+    """``(d qddot/dq, d qddot/dqdot, d qddot/du)``, shapes ``(rows, 4, 4)``, ``(rows, 4, 4)``,
+    ``(rows, 4, 1)``: central differences of ``conventional_numpy`` in each ambient variable, the
+    way a numpy user gets Jacobians without a derivation (18 evaluations; truncation error
+    ``O(h²)``, round-off ``O(ε/h)``)."""
+    rows = q.shape[0]
+    dq = np.empty((rows, 4, 4))
+    dqd = np.empty((rows, 4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = h
+        dq[:, :, j] = (conventional_numpy(p, q + e, qd, u) - conventional_numpy(p, q - e, qd, u)) / (2 * h)
+        dqd[:, :, j] = (conventional_numpy(p, q, qd + e, u) - conventional_numpy(p, q, qd - e, u)) / (2 * h)
+    du = ((conventional_numpy(p, q, qd, u + h) - conventional_numpy(p, q, qd, u - h)) / (2 * h))[:, :, None]
+    return dq, dqd, du
+
+
 def conventional_sympy(p):
     """``f(theta, phi, theta_dot, phi_dot, u) -> (theta_ddot, phi_ddot)``, vectorised.
 

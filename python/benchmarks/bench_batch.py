@@ -1,6 +1,8 @@
 """Batch throughput: 10⁶ states of the conventional pendulum, furuta's generated code (one 2-D
-call, Rust, GIL released, all cores) against the same hand-reduced global formulas in
-vectorised numpy, and against SymPy ``lambdify`` of the angle-coordinate model.
+call, Rust, SIMD lanes, GIL released, all cores) against the same hand-reduced global formulas in
+vectorised numpy, and against SymPy ``lambdify`` of the angle-coordinate model; then the energy
+(against numpy's hand-reduced energy) and the exact Jacobians (against numpy's central
+differences of the hand-reduced accelerations, which is how one gets them without a derivation).
 
     pip install ./python sympy
     python python/benchmarks/bench_batch.py [--states N] [--repeats R]
@@ -62,22 +64,58 @@ def main():
         "numpy, hand-reduced global": lambda: baselines.conventional_numpy(p, q, qd, u),
         "sympy lambdify, angles": lambda: sym(*angles, u),
     }
+    goal = table(args, "forward dynamics", cases, "numpy, hand-reduced global")
+
+    # Energies and Jacobians, alike: agreement, then timing.
+    e_ours, e_hand = model.energy(q, qd), baselines.conventional_energy_numpy(p, q, qd)
+    err_e = np.max(np.abs(e_ours - e_hand)) / np.max(np.abs(e_hand))
+    j_ours = model.jacobian(q, qd, u2)
+    j_hand = baselines.conventional_jacobian_numpy(p, q, qd, u)
+    err_j = max(
+        np.max(np.abs(j_ours[k] - h)) / np.max(np.abs(j_ours[k])) for k, h in zip(("q", "qdot", "u"), j_hand)
+    )
+    print(f"\nagreement: energy {err_e:.1e}, Jacobians vs central differences {err_j:.1e} (relative)")
+    if not (err_e < 1e-12 and err_j < 1e-6):
+        raise SystemExit("the baselines disagree; not timing")
+    table(
+        args,
+        "energy",
+        {
+            "furuta (Rust, batch)": lambda: model.energy(q, qd),
+            "numpy, hand-reduced energy": lambda: baselines.conventional_energy_numpy(p, q, qd),
+        },
+        "numpy, hand-reduced energy",
+    )
+    table(
+        args,
+        "Jacobians",
+        {
+            "furuta (Rust, batch, exact)": lambda: model.jacobian(q, qd, u2),
+            "numpy, central differences": lambda: baselines.conventional_jacobian_numpy(p, q, qd, u),
+        },
+        "numpy, central differences",
+    )
+    print(f"\nfuruta / numpy = {goal:.3f} wall-clock for the forward dynamics (goal <= 0.12): {'met' if goal <= 0.12 else 'NOT met'}")
+
+
+def table(args, title, cases, base_name):
+    """Times `cases` (interleaved rounds, best of R), prints the table, returns the first case's
+    wall-clock ratio to `base_name`."""
     wall = {k: float("inf") for k in cases}
     cpu = {k: float("inf") for k in cases}
     for _ in range(args.repeats):  # interleaved rounds: load changes affect all alike
         for k, fn in cases.items():
             w, c = timed(fn)
             wall[k], cpu[k] = min(wall[k], w), min(cpu[k], c)
-    base, cbase = wall["numpy, hand-reduced global"], cpu["numpy, hand-reduced global"]
+    base, cbase = wall[base_name], cpu[base_name]
     threads = os.environ.get("RAYON_NUM_THREADS", "all")
-    print(f"\n{args.states} states, best of {args.repeats}, {os.cpu_count()} logical CPUs, rayon threads: {threads}")
+    print(f"\n{title}: {args.states} states, best of {args.repeats}, {os.cpu_count()} logical CPUs, rayon threads: {threads}")
     print("| implementation | wall [ms] | ns/state | wall ratio to numpy | CPU [ms] | CPU ratio to numpy |")
     print("|---|---:|---:|---:|---:|---:|")
     for k in cases:
         t, c = wall[k], cpu[k]
         print(f"| {k} | {t * 1e3:.1f} | {t / args.states * 1e9:.1f} | {t / base:.3f} | {c * 1e3:.1f} | {c / cbase:.3f} |")
-    goal = wall["furuta (Rust, batch)"] / base
-    print(f"\nfuruta / numpy = {goal:.3f} wall-clock (goal <= 0.25): {'met' if goal <= 0.25 else 'NOT met'}")
+    return wall[next(iter(cases))] / base
 
 
 if __name__ == "__main__":

@@ -193,33 +193,17 @@ pub struct View<'a> {
     pub batched: bool,
     /// Rows.
     pub rows: usize,
-    q: &'a [f64],
-    qd: &'a [f64],
-    u: &'a [f64],
-    u_broadcast: bool,
+    /// `q`, row-major.
+    pub q: &'a [f64],
+    /// `q̇`, row-major.
+    pub qd: &'a [f64],
+    /// `u`, row-major (one row when broadcast, empty without inputs).
+    pub u: &'a [f64],
+    /// Whether one `u` row applies to every state.
+    pub u_broadcast: bool,
 }
 
 impl<'a> View<'a> {
-    /// Runs `f(q, q̇, u, out_row)` on every row whose state is on `manifolds` (checked first),
-    /// `width` outputs a row, in parallel for many rows; the error names the first row that fails.
-    pub fn for_each_state<F>(
-        &self,
-        manifolds: &[furuta::Manifold],
-        (nq, nu, width): (usize, usize, usize),
-        out: &mut [f64],
-        f: F,
-    ) -> Result<(), (usize, String)>
-    where
-        F: Fn(&[f64], &[f64], &[f64], &mut [f64]) -> Result<(), String> + Sync,
-    {
-        let links = state::links(manifolds);
-        crate::rows::for_each_row(self.rows, width, out, |i, o| {
-            let (q, qd, u) = self.row(i, nq, nu);
-            check_state(&links, q, qd, u)?;
-            f(q, qd, u, o)
-        })
-    }
-
     /// Row `i`: `(q, q̇, u)` (`u` empty for a model without inputs).
     pub fn row(&self, i: usize, nq: usize, nu: usize) -> (&'a [f64], &'a [f64], &'a [f64]) {
         let q = &self.q[i * nq..(i + 1) * nq];

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod analysis;
+mod batch;
 mod control;
 mod estimate;
 mod identify;
@@ -21,7 +22,6 @@ use furuta::state::given as state;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use furuta::models::{self as registry, Visitor};
-use furuta::nalgebra::SVector;
 use furuta::{Manifold, ParameterInfo, ParameterKind};
 use numpy::ndarray::IxDyn;
 use numpy::prelude::*;
@@ -142,6 +142,7 @@ impl<V: Visitor> Visitor for WithParameters<'_, V> {
         M: furuta::Model<NQ, NU, Scalar = f64>
             + furuta::WithScalar<NQ, NU>
             + furuta::Regressor<NQ, NU>
+            + furuta::batch::BatchModel<NQ, NU>
             + Send
             + Sync
             + 'static,
@@ -266,29 +267,21 @@ impl Model {
         States::read(&self.info.layout, q, qdot, u, true)
     }
 
-    /// Evaluates `visitor` into a fresh array of `width` values per row, shaped `(width,)` for
-    /// one state and `(rows, width)` for a batch.
-    fn rowwise(&self, py: Python<'_>, view: View<'_>, width: usize, op: Op) -> PyResult<Vec<f64>> {
-        let mut out = vec![0.0; view.rows * width];
+    /// Evaluates `op` on every row into fresh arrays, one per output of [`batch::Op::widths`]
+    /// (`rows × width` values, row-major), on the batch path.
+    fn batch(&self, py: Python<'_>, view: View<'_>, op: batch::Op) -> PyResult<Vec<Vec<f64>>> {
+        let widths = op.widths(self.info.layout.nq, self.info.layout.nu);
+        let mut outs: Vec<Vec<f64>> = widths.iter().map(|w| vec![0.0; view.rows * w]).collect();
         let result = detached(py, || {
-            let out = &mut out[..];
-            match op {
-                Op::ForwardDynamics => self.visit(ForwardDynamics { view, out }),
-                Op::Energy => self.visit(Energy { view, out }),
-                Op::Jacobian => self.visit(Jacobian { view, out }),
-            }
+            self.visit(batch::Eval {
+                view,
+                op,
+                outs: &mut outs,
+            })
         })?;
         result.map_err(|(i, e)| value_error(format!("{}{e}", view.prefix(i))))?;
-        Ok(out)
+        Ok(outs)
     }
-}
-
-/// The row-wise evaluations.
-#[derive(Clone, Copy)]
-enum Op {
-    ForwardDynamics,
-    Energy,
-    Jacobian,
 }
 
 /// An array of `rows × shape` (or `shape` for one state) from row-major data.
@@ -305,117 +298,6 @@ fn shaped<'py>(
     }
     dims.extend_from_slice(shape);
     PyArray1::from_vec(py, data).reshape(IxDyn(&dims))
-}
-
-/// `q̈` row by row.
-struct ForwardDynamics<'a> {
-    view: View<'a>,
-    out: &'a mut [f64],
-}
-
-impl Visitor for ForwardDynamics<'_> {
-    type Output = Result<(), (usize, String)>;
-    fn visit<M, const NQ: usize, const NU: usize>(self, _: &'static str, m: M) -> Self::Output
-    where
-        M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
-    {
-        self.view
-            .for_each_state(M::MANIFOLDS, (NQ, NU, NQ), self.out, |q, qd, u, o| {
-                let qdd = m.forward_dynamics(
-                    &SVector::from_column_slice(q),
-                    &SVector::from_column_slice(qd),
-                    &SVector::from_column_slice(u),
-                );
-                if !qdd.iter().all(|x| x.is_finite()) {
-                    return Err(format!(
-                        "the result is not finite (qddot = {}): the numbers are too large",
-                        state::vector(qdd.as_slice())
-                    ));
-                }
-                o.copy_from_slice(qdd.as_slice());
-                Ok(())
-            })
-    }
-}
-
-/// `E = T + U` row by row.
-struct Energy<'a> {
-    view: View<'a>,
-    out: &'a mut [f64],
-}
-
-impl Visitor for Energy<'_> {
-    type Output = Result<(), (usize, String)>;
-    fn visit<M, const NQ: usize, const NU: usize>(self, _: &'static str, m: M) -> Self::Output
-    where
-        M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
-    {
-        self.view
-            .for_each_state(M::MANIFOLDS, (NQ, 0, 1), self.out, |q, qd, _, o| {
-                let e = m.energy(
-                    &SVector::from_column_slice(q),
-                    &SVector::from_column_slice(qd),
-                );
-                if !e.is_finite() {
-                    return Err(format!(
-                        "the result is not finite (energy = {e}): the numbers are too large"
-                    ));
-                }
-                o[0] = e;
-                Ok(())
-            })
-    }
-}
-
-/// `q̈` and its Jacobians row by row, row-major: `q̈` (NQ), `∂q̈/∂q` (NQ×NQ), `∂q̈/∂q̇` (NQ×NQ),
-/// `∂q̈/∂u` (NQ×NU).
-struct Jacobian<'a> {
-    view: View<'a>,
-    out: &'a mut [f64],
-}
-
-/// Writes `m` row-major into `o`.
-fn row_major<const R: usize, const C: usize>(
-    m: &furuta::nalgebra::SMatrix<f64, R, C>,
-    o: &mut [f64],
-) {
-    for r in 0..R {
-        for c in 0..C {
-            o[r * C + c] = m[(r, c)];
-        }
-    }
-}
-
-impl Visitor for Jacobian<'_> {
-    type Output = Result<(), (usize, String)>;
-    fn visit<M, const NQ: usize, const NU: usize>(self, _: &'static str, m: M) -> Self::Output
-    where
-        M: furuta::Model<NQ, NU, Scalar = f64> + Send + Sync,
-    {
-        let width = NQ + 2 * NQ * NQ + NQ * NU;
-        self.view
-            .for_each_state(M::MANIFOLDS, (NQ, NU, width), self.out, |q, qd, u, o| {
-                let j = m.forward_dynamics_jacobians(
-                    &SVector::from_column_slice(q),
-                    &SVector::from_column_slice(qd),
-                    &SVector::from_column_slice(u),
-                );
-                let all = j
-                    .qdd
-                    .iter()
-                    .chain(j.q.iter())
-                    .chain(j.qd.iter())
-                    .chain(j.u.iter());
-                if !all.clone().all(|x| x.is_finite()) {
-                    return Err("the result is not finite: the numbers are too large".to_string());
-                }
-                o[..NQ].copy_from_slice(j.qdd.as_slice());
-                row_major(&j.q, &mut o[NQ..NQ + NQ * NQ]);
-                row_major(&j.qd, &mut o[NQ + NQ * NQ..NQ + 2 * NQ * NQ]);
-                row_major(&j.u, &mut o[NQ + 2 * NQ * NQ..]);
-                Ok(())
-            })
-    }
 }
 
 /// A parameter value from Python: a real number (not a bool).
@@ -549,7 +431,9 @@ impl Model {
             let states = self.states(q, qdot, u)?;
             let view = states.view()?;
             let nq = self.info.layout.nq;
-            let out = self.rowwise(py, view, nq, Op::ForwardDynamics)?;
+            let [out] =
+                <[Vec<f64>; 1]>::try_from(self.batch(py, view, batch::Op::ForwardDynamics)?)
+                    .expect("one output");
             shaped(py, out, view.batched, view.rows, &[nq])
         })
     }
@@ -565,7 +449,8 @@ impl Model {
             // The energy does not depend on the inputs.
             let states = States::read(&self.info.layout, q, qdot, None, false)?;
             let view = states.view()?;
-            let out = self.rowwise(py, view, 1, Op::Energy)?;
+            let [out] = <[Vec<f64>; 1]>::try_from(self.batch(py, view, batch::Op::Energy)?)
+                .expect("one output");
             if view.batched {
                 Ok(shaped(py, out, true, view.rows, &[])?.into_any())
             } else {
@@ -590,23 +475,15 @@ impl Model {
             let states = self.states(q, qdot, u)?;
             let view = states.view()?;
             let (nq, nu) = (self.info.layout.nq, self.info.layout.nu);
-            let width = nq + 2 * nq * nq + nq * nu;
-            let out = self.rowwise(py, view, width, Op::Jacobian)?;
-            let parts = [
-                ("qddot", nq, vec![nq]),
-                ("q", nq * nq, vec![nq, nq]),
-                ("qdot", nq * nq, vec![nq, nq]),
-                ("u", nq * nu, vec![nq, nu]),
-            ];
+            let outs = self.batch(py, view, batch::Op::Jacobian)?;
+            let shapes = [vec![nq], vec![nq, nq], vec![nq, nq], vec![nq, nu]];
             let d = PyDict::new(py);
-            let mut offset = 0;
-            for (key, len, shape) in parts {
-                let mut data = Vec::with_capacity(view.rows * len);
-                for row in out.chunks(width) {
-                    data.extend_from_slice(&row[offset..offset + len]);
-                }
+            for ((key, shape), data) in ["qddot", "q", "qdot", "u"]
+                .into_iter()
+                .zip(shapes)
+                .zip(outs)
+            {
                 d.set_item(key, shaped(py, data, view.batched, view.rows, &shape)?)?;
-                offset += len;
             }
             Ok(d)
         })

@@ -361,6 +361,35 @@ def test_bad_input_raises_value_errors_naming_the_row():
         m.jacobian(np.vstack([q[:1], [[2.0, 0, 0, -1]]]), qd[:2], u[:2])
 
 
+def test_the_batch_path_equals_single_calls_and_names_the_first_bad_row():
+    """Batches run blocks of rows on SIMD lanes across cores: every row equals its single-state
+    call bit for bit (energy, forward dynamics, Jacobians; rows across block boundaries, a
+    broadcast u), and of several bad rows in different blocks the lowest is named."""
+    m = furuta.Model("conventional")
+    rng = np.random.default_rng(7)
+    n = 9001  # parallel, blocks of 512 with a short last one
+    q, qd = random_states(m.links, n, rng)
+    u = rng.uniform(-1, 1, size=(n, 1))
+    fd, e, j = m.forward_dynamics(q, qd, u), m.energy(q, qd), m.jacobian(q, qd, u)
+    for i in (0, 511, 512, 4095, 4096, n - 1):
+        assert np.array_equal(fd[i], m.forward_dynamics(q[i], qd[i], u[i]))
+        assert e[i] == m.energy(q[i], qd[i])
+        one = m.jacobian(q[i], qd[i], u[i])
+        assert all(np.array_equal(j[k][i], one[k]) for k in ("qddot", "q", "qdot", "u"))
+    assert np.array_equal(m.forward_dynamics(q, qd, u[0]), m.forward_dynamics(q, qd, np.repeat(u[:1], n, axis=0)))
+    bad = q.copy()
+    bad[8000] = [2.0, 0.0, 0.0, -1.0]
+    bad[5000, 1] = np.nan
+    for f in (lambda: m.forward_dynamics(bad, qd, u), lambda: m.energy(bad, qd), lambda: m.jacobian(bad, qd, u)):
+        with pytest.raises(ValueError, match="^row 5000: q\\[1\\] = NaN is not finite"):
+            f()
+    huge = qd.copy()
+    huge[6001] = [0.0, 1e200, 0.0, 0.0]
+    huge[6001, :2] = 1e200 * np.array([-q[6001, 1], q[6001, 0]])
+    with pytest.raises(ValueError, match="^row 6001: the result is not finite"):
+        m.forward_dynamics(q, huge, u)
+
+
 def test_bad_models_and_parameters():
     with pytest.raises(ValueError, match=r"^unknown model 'furuta'; the models are conventional, modified-2dof, modified-3dof"):
         furuta.Model("furuta")
