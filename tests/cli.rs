@@ -136,7 +136,10 @@ fn check_show<M: Model<NQ, NU>, const NQ: usize, const NU: usize>(name: &str, ty
     ] {
         assert!(rust.contains(heading), "{name} rust lacks {heading:?}");
     }
-    assert_eq!(rust.trim_end(), M::GENERATED_RUST.trim_end());
+    assert_eq!(
+        rust.trim_end(),
+        furuta_codegen::emit::pretty_source(M::GENERATED_RUST).trim_end()
+    );
 }
 
 #[test]

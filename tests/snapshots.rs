@@ -23,7 +23,9 @@ macro_rules! model_snapshots {
 
                 #[test]
                 fn generated_rust() {
-                    let src = <Model>::GENERATED_RUST;
+                    // `GENERATED_RUST` is the tokens' text; formatted, it is what
+                    // `furuta show --format rust` prints and what the snapshot locks.
+                    let src = &furuta_codegen::emit::pretty_source(<Model>::GENERATED_RUST);
                     // The generated source is valid Rust and straight-line: no loops, no
                     // allocation, no trigonometry.
                     // A loop is a code line (not a doc comment) that begins with `for ` or

@@ -14,20 +14,29 @@ use names::Names;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
-/// `tokens` with every occurrence of the token sequence `from` replaced by `to`.
+/// `tokens` with every occurrence of the token sequence `from` replaced by `to` (a copy of
+/// `tokens` when the two print alike).
 fn with_runtime_path(tokens: TokenStream, from: &TokenStream, to: &TokenStream) -> TokenStream {
     use proc_macro2::{Group, TokenTree};
-    let pattern: Vec<String> = from.clone().into_iter().map(|t| t.to_string()).collect();
+    if from.to_string() == to.to_string() {
+        return tokens;
+    }
+    // Compared token by token without printing each: identifiers by name, punctuation by
+    // character (a path has no literals or groups).
+    let same = |p: &TokenTree, t: &TokenTree| match (p, t) {
+        (TokenTree::Ident(a), TokenTree::Ident(b)) => a == b,
+        (TokenTree::Punct(a), TokenTree::Punct(b)) => a.as_char() == b.as_char(),
+        (TokenTree::Literal(a), TokenTree::Literal(b)) => a.to_string() == b.to_string(),
+        _ => false,
+    };
+    let pattern: Vec<TokenTree> = from.clone().into_iter().collect();
     let input: Vec<TokenTree> = tokens.into_iter().collect();
     let mut out = TokenStream::new();
     let mut i = 0;
     while i < input.len() {
         let matches = !pattern.is_empty()
             && i + pattern.len() <= input.len()
-            && pattern
-                .iter()
-                .zip(&input[i..])
-                .all(|(p, t)| !matches!(t, TokenTree::Group(_)) && *p == t.to_string());
+            && pattern.iter().zip(&input[i..]).all(|(p, t)| same(p, t));
         if matches {
             out.extend(to.clone());
             i += pattern.len();
@@ -46,20 +55,13 @@ fn with_runtime_path(tokens: TokenStream, from: &TokenStream, to: &TokenStream) 
     out
 }
 
-/// Above this many bytes of unformatted source, `GENERATED_RUST` holds the source as the
-/// tokens print it instead of pretty-printing it: formatting the straight-line bodies of long chains
-/// (2.7 MB for ten S² links) is a large part of the expansion. The shipped models stay far below.
-pub const PRETTY_MAX_BYTES: usize = 1 << 20;
-
-/// The source shown as `GENERATED_RUST`: pretty-printed up to [`PRETTY_MAX_BYTES`], else the
-/// tokens' own (unformatted, equally compilable) text.
+/// The source shown as `GENERATED_RUST`: the tokens' own text (unformatted, compilable). The
+/// macro does not pretty-print it: parsing and formatting the whole `impl` was half of every
+/// expansion of a shipped model (BENCHMARKS.md, "Expansion cost"), and an IDE re-expands the
+/// macro on every edit. Readers format it with [`pretty_source`] (`furuta show --format rust`
+/// does).
 fn source_text(tokens: &TokenStream) -> String {
-    let raw = tokens.to_string();
-    if raw.len() > PRETTY_MAX_BYTES {
-        raw
-    } else {
-        pretty(tokens)
-    }
+    tokens.to_string()
 }
 
 /// The pretty-printed source of a token stream (falls back to the raw tokens).
@@ -67,6 +69,21 @@ pub fn pretty(tokens: &TokenStream) -> String {
     match syn::parse2::<syn::File>(tokens.clone()) {
         Ok(f) => prettyplease::unparse(&f),
         Err(_) => tokens.to_string(),
+    }
+}
+
+/// Rust source text pretty-printed (a model's `GENERATED_RUST`, say): the same as [`pretty`] of
+/// its tokens; text that does not parse as a file is returned as it is.
+///
+/// ```
+/// let text = "fn f (x : f64) -> f64 { x * 2.0 }";
+/// assert_eq!(furuta_codegen::emit::pretty_source(text), "fn f(x: f64) -> f64 {\n    x * 2.0\n}\n");
+/// assert_eq!(furuta_codegen::emit::pretty_source("not rust ("), "not rust (");
+/// ```
+pub fn pretty_source(src: &str) -> String {
+    match syn::parse_file(src) {
+        Ok(f) => prettyplease::unparse(&f),
+        Err(_) => src.to_string(),
     }
 }
 
@@ -116,7 +133,7 @@ pub fn emit(
         nu: m.torques.len() + m.motors.len(),
         dof: mech.manifolds.iter().map(|x| x.dim()).sum(),
     };
-    let ctx = rust::EmitCtx::of(m.krate.clone(), mech);
+    let ctx = rust::EmitCtx::of(m.krate.clone(), mech).choosing_plan(&names, mech);
     let methods = rust::methods(&ctx, &names, mech);
     let target = rust::prepared::Target {
         name: &m.name,
@@ -417,7 +434,7 @@ fn constants(
             pub const DERIVED_TEXT: &'static str = #text;
             /// The derived forms as LaTeX (an `aligned` environment).
             pub const DERIVED_LATEX: &'static str = #latex;
-            /// The generated Rust source of the dynamics, pretty-printed.
+            /// The generated Rust source of the dynamics, as the tokens print it (unformatted).
             pub const GENERATED_RUST: &'static str = #generated;
             /// Arithmetic operations performed by each generated method.
             pub const OPS: &'static [(&'static str, #krate::OpCount)] = &[#(#ops),*];
@@ -634,29 +651,30 @@ fn model_impl(sh: &Common) -> TokenStream {
 
 #[cfg(test)]
 mod tests {
-    use super::{pretty, source_text, PRETTY_MAX_BYTES};
+    use super::{pretty, pretty_source, source_text};
     use proc_macro2::TokenStream;
     use quote::{format_ident, quote};
 
-    /// A function of `n` `let`s.
+    /// A function of `n` `let`s, with a doc comment.
     fn lets(n: usize) -> TokenStream {
         let ls = (0..n).map(|i| {
             let x = format_ident!("x{i}");
             quote!(let #x: f64 = 1.5 * y + 2.0;)
         });
-        quote!(fn f(y: f64) { #(#ls)* })
+        quote!(
+            /// Doc.
+            fn f(y: f64) { #(#ls)* }
+        )
     }
 
     #[test]
-    fn source_text_is_pretty_below_the_limit_and_the_same_tokens_above() {
-        let small = lets(10);
-        assert_eq!(source_text(&small), pretty(&small));
-        let big = lets(PRETTY_MAX_BYTES / 20);
-        let raw = big.to_string();
-        assert!(raw.len() > PRETTY_MAX_BYTES);
-        let text = source_text(&big);
-        assert_ne!(text, pretty(&big));
+    fn the_source_text_is_the_tokens_and_formats_as_the_tokens_do() {
+        let t = lets(10);
+        let text = source_text(&t);
+        assert_eq!(text, t.to_string());
         let back: syn::File = syn::parse_str(&text).expect("the unformatted source parses");
-        assert_eq!(quote!(#back).to_string(), raw);
+        assert_eq!(quote!(#back).to_string(), text);
+        assert_eq!(pretty_source(&text), pretty(&t));
+        assert!(pretty_source(&text).contains("/// Doc.\nfn f(y: f64) {\n    let x0: f64"));
     }
 }

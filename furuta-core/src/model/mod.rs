@@ -211,7 +211,8 @@ pub trait Model<const NQ: usize, const NU: usize>: Clone {
     const DERIVED_TEXT: &'static str;
     /// Derived forms as LaTeX.
     const DERIVED_LATEX: &'static str;
-    /// Generated Rust source, pretty-printed.
+    /// Generated Rust source: the tokens' text, unformatted (`furuta show MODEL --format rust`
+    /// prints it formatted).
     const GENERATED_RUST: &'static str;
     /// Operation counts of the generated methods.
     const OPS: &'static [(&'static str, OpCount)];

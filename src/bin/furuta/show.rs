@@ -35,6 +35,14 @@ pub fn run(model: &str, format: Format) -> Result<(), Failure> {
         return html(model);
     }
     let text = furuta::models::visit(model, Form(format)).ok_or_else(|| unknown_model(model))?;
+    // `GENERATED_RUST` is the tokens' text; it is formatted for reading here.
+    let formatted;
+    let text = if format == Format::Rust {
+        formatted = furuta_codegen::emit::pretty_source(text);
+        formatted.as_str()
+    } else {
+        text
+    };
     let mut out = io::BufWriter::new(io::stdout().lock());
     out.write_all(text.as_bytes()).map_err(Failure::stdout)?;
     if !text.ends_with('\n') {

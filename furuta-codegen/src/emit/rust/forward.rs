@@ -19,7 +19,7 @@ pub(super) fn forward_in(ctx: &EmitCtx, b: Body, names: &Names, mech: &Mechanics
     if super::looped::looped(mech) {
         return super::looped::forward_in(ctx, b, names, mech);
     }
-    forward_with(ctx, b, names, mech, &choose_plan(names, mech))
+    forward_with(ctx, b, names, mech, &ctx.plan)
 }
 
 /// `forward_dynamics` emitted into a given body with a given plan: the solved system, its

@@ -382,11 +382,11 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
     let mut vars = variables(ctx, mech, nu);
     let ncols = vars.len();
     vars.extend(rate_variables(mech));
-    let plan = super::forward::choose_plan(names, mech);
+    let plan = &ctx.plan;
     let d = Derivatives::new(&plan.system(&mech.reduced), &vars);
     let mut b = Body::new(names);
     let refs: Vec<&Poly> = d.polys.iter().collect();
-    let (sys, droots) = bind_system(&mut b, mech, &plan, &refs);
+    let (sys, droots) = bind_system(&mut b, mech, plan, &refs);
     let ldl = plan.factorise(&mut b, &sys.a);
     // `w` exactly as `forward_dynamics` computes it, so that `qdd` is the same to the bit.
     let x = plan.solve_first(&mut b, &sys.a, Some(&ldl), &sys.c, ("y", "w"));
@@ -402,7 +402,7 @@ pub(super) fn jacobians(ctx: &EmitCtx, names: &Names, mech: &Mechanics) -> Metho
         b,
         single: d.single_patterns(&x),
         sys,
-        plan,
+        plan: plan.clone(),
         ldl,
         x,
         w,

@@ -36,10 +36,14 @@ pub struct EmitCtx {
     pub offsets: Vec<usize>,
     /// Ambient dimension.
     pub nq: usize,
+    /// How the reduced system is solved: chosen once per expansion ([`EmitCtx::choosing_plan`],
+    /// by [`choose_plan`]) and read by `forward_dynamics`, its prepared form and its Jacobians.
+    pub(crate) plan: solve::Plan,
 }
 
 impl EmitCtx {
-    /// The context of a model's links, with the runtime path `krate`.
+    /// The context of a model's links, with the runtime path `krate` and the plain solve of
+    /// the whole reduced system.
     pub fn of(krate: TokenStream, mech: &crate::mechanics::Mechanics) -> EmitCtx {
         let mut offsets = Vec::with_capacity(mech.links.len());
         let mut nq = 0;
@@ -47,7 +51,25 @@ impl EmitCtx {
             offsets.push(nq);
             nq += l.q.len();
         }
-        EmitCtx { krate, offsets, nq }
+        let plan = solve::Plan::full(&mech.reduced);
+        EmitCtx {
+            krate,
+            offsets,
+            nq,
+            plan,
+        }
+    }
+
+    /// With the model's solve plan chosen ([`choose_plan`]: it emits the forward dynamics in
+    /// each candidate plan to compare them, so it is done once, here).
+    #[must_use]
+    pub fn choosing_plan(
+        mut self,
+        names: &crate::emit::names::Names,
+        mech: &crate::mechanics::Mechanics,
+    ) -> EmitCtx {
+        self.plan = choose_plan(names, mech);
+        self
     }
 }
 

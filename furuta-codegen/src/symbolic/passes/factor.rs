@@ -8,10 +8,17 @@
 use crate::symbolic::graph::{Graph, Id};
 use crate::symbolic::poly::{fits_f64, Coeff, Monomial, Poly, Sym};
 use num_bigint::BigInt;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::collections::BTreeMap;
 
 fn gcd(a: &BigInt, b: &BigInt) -> BigInt {
+    // Coefficients are mostly small: Euclid on machine words, without allocating.
+    if let (Some(mut x), Some(mut y)) = (a.magnitude().to_u64(), b.magnitude().to_u64()) {
+        while y != 0 {
+            (x, y) = (y, x % y);
+        }
+        return BigInt::from(x);
+    }
     let (mut a, mut b) = (a.abs(), b.abs());
     while !b.is_zero() {
         let r = &a % &b;
@@ -26,19 +33,25 @@ fn gcd(a: &BigInt, b: &BigInt) -> BigInt {
 pub fn content(p: &Poly) -> (Coeff, Monomial) {
     let mut num = BigInt::zero();
     let mut den = BigInt::one();
-    let mut common: Option<BTreeMap<Sym, u32>> = None;
+    // The factors common to every term so far (monomials keep theirs sorted by symbol).
+    let mut common: Option<Vec<(Sym, u32)>> = None;
     for (m, c) in p.terms() {
         num = gcd(&num, c.numer());
         let d = c.denom();
-        den = &den / gcd(&den, d) * d;
-        let here: BTreeMap<Sym, u32> = m.factors().iter().copied().collect();
-        common = Some(match common {
-            None => here,
-            Some(prev) => prev
-                .into_iter()
-                .filter_map(|(s, e)| here.get(&s).map(|&e2| (s, e.min(e2))))
-                .collect(),
-        });
+        if !d.is_one() {
+            den = &den / gcd(&den, d) * d;
+        }
+        let here = m.factors();
+        match &mut common {
+            None => common = Some(here.to_vec()),
+            Some(prev) => prev.retain_mut(|(s, e)| match here.binary_search_by_key(s, |f| f.0) {
+                Ok(k) => {
+                    *e = (*e).min(here[k].1);
+                    true
+                }
+                Err(_) => false,
+            }),
+        }
     }
     if num.is_zero() {
         return (Coeff::one(), Monomial::one());
@@ -47,16 +60,26 @@ pub fn content(p: &Poly) -> (Coeff, Monomial) {
     if p.all_negative() {
         c = -c;
     }
-    let m = Monomial::from_factors(common.unwrap_or_default().into_iter().collect());
+    let m = Monomial::from_factors(common.unwrap_or_default());
     // Pulling the coefficient out must not create constants the generated `f64` code cannot
     // hold (coefficients 10⁻²⁰⁰ and 10²⁰⁰ would leave 10⁴⁰⁰ inside).
-    if !fits_f64(&c) || p.terms().any(|(_, k)| !fits_f64(&(k / &c))) {
+    let fits = |k: &Coeff| {
+        if c.is_one() {
+            fits_f64(k)
+        } else {
+            fits_f64(&(k / &c))
+        }
+    };
+    if !fits_f64(&c) || p.terms().any(|(_, k)| !fits(k)) {
         return (Coeff::one(), m);
     }
     (c, m)
 }
 
 fn divide(p: &Poly, c: &Coeff, m: &Monomial) -> Poly {
+    if c.is_one() && m.factors().is_empty() {
+        return p.clone();
+    }
     let mut out = Poly::zero();
     for (t, k) in p.terms() {
         let f: Vec<(Sym, u32)> = t
@@ -64,7 +87,8 @@ fn divide(p: &Poly, c: &Coeff, m: &Monomial) -> Poly {
             .iter()
             .map(|&(s, e)| (s, e - m.degree(s)))
             .collect();
-        out.add_term(Monomial::from_factors(f), k / c);
+        let k = if c.is_one() { k.clone() } else { k / c };
+        out.add_term(Monomial::from_factors(f), k);
     }
     out
 }
