@@ -37,7 +37,7 @@ pub struct EmitCtx {
     /// Ambient dimension.
     pub nq: usize,
     /// How the reduced system is solved: chosen once per expansion ([`EmitCtx::choosing_plan`],
-    /// by [`choose_plan`]) and read by `forward_dynamics`, its prepared form and its Jacobians.
+    /// by `choose_plan`) and read by `forward_dynamics`, its prepared form and its Jacobians.
     pub(crate) plan: solve::Plan,
 }
 
@@ -60,7 +60,7 @@ impl EmitCtx {
         }
     }
 
-    /// With the model's solve plan chosen ([`choose_plan`]: it emits the forward dynamics in
+    /// With the model's solve plan chosen (`choose_plan`: it emits the forward dynamics in
     /// each candidate plan to compare them, so it is done once, here).
     #[must_use]
     pub fn choosing_plan(
