@@ -369,22 +369,7 @@ fn constants(
         Manifold::S2 => quote!(#krate::Manifold::S2),
     });
     let link_names = m.links.iter().map(|l| l.name.to_string());
-    let torque_names = names.inputs.iter();
-    let torque_docs = m
-        .torques
-        .iter()
-        .map(|t| doc_text(&t.docs))
-        .chain(m.motors.iter().map(|t| doc_text(&t.docs)));
-    let torque_links = m
-        .torques
-        .iter()
-        .map(|t| t.link)
-        .chain(m.motors.iter().map(|t| t.link));
-    let input_units = m
-        .torques
-        .iter()
-        .map(|_| "N m")
-        .chain(m.motors.iter().map(|_| "V"));
+    let inputs = input_constants(m, names);
     let mass_names = m.masses.iter().map(|a| a.name.to_string());
     let manifold_str = manifold_name(mech);
     // The first paragraph of the doc comment, which may wrap over several lines, as one line.
@@ -420,14 +405,7 @@ fn constants(
             pub const LINKS: &'static [&'static str] = &[#(#link_names),*];
             /// Names of the point masses, then of the bodies (whose centres of mass `positions` gives), in declaration order.
             pub const MASSES: &'static [&'static str] = &[#(#mass_names),*];
-            /// Input names, in the order of the input vector: the torques, then the motors' voltages.
-            pub const TORQUES: &'static [&'static str] = &[#(#torque_names),*];
-            /// Doc comment of each input, in the order of `TORQUES` (empty when it has none).
-            pub const TORQUE_DOCS: &'static [&'static str] = &[#(#torque_docs),*];
-            /// The unit of each input, in the order of `TORQUES`: `N m` for a torque, `V` for a motor's voltage.
-            pub const INPUT_UNITS: &'static [&'static str] = &[#(#input_units),*];
-            /// Index of the link each input (torque or motor) acts on.
-            pub const TORQUE_LINKS: &'static [usize] = &[#(#torque_links),*];
+            #inputs
             /// The parameters, in declaration order.
             pub const PARAMETERS: &'static [#krate::ParameterInfo] = &[#(#param_infos),*];
             /// The derived forms as plain text.
@@ -439,6 +417,37 @@ fn constants(
             /// Arithmetic operations performed by each generated method.
             pub const OPS: &'static [(&'static str, #krate::OpCount)] = &[#(#ops),*];
         }
+    }
+}
+
+/// The inherent constants of the inputs (the torques, then the motors): names, docs, units and
+/// the links they act on.
+fn input_constants(m: &Checked, names: &Names) -> TokenStream {
+    let torque_names = names.inputs.iter();
+    let torque_docs = m
+        .torques
+        .iter()
+        .map(|t| doc_text(&t.docs))
+        .chain(m.motors.iter().map(|t| doc_text(&t.docs)));
+    let torque_links = m
+        .torques
+        .iter()
+        .map(|t| t.link)
+        .chain(m.motors.iter().map(|t| t.link));
+    let input_units = m
+        .torques
+        .iter()
+        .map(|_| "N m")
+        .chain(m.motors.iter().map(|_| "V"));
+    quote! {
+        /// Input names, in the order of the input vector: the torques, then the motors' voltages.
+        pub const TORQUES: &'static [&'static str] = &[#(#torque_names),*];
+        /// Doc comment of each input, in the order of `TORQUES` (empty when it has none).
+        pub const TORQUE_DOCS: &'static [&'static str] = &[#(#torque_docs),*];
+        /// The unit of each input, in the order of `TORQUES`: `N m` for a torque, `V` for a motor's voltage.
+        pub const INPUT_UNITS: &'static [&'static str] = &[#(#input_units),*];
+        /// Index of the link each input (torque or motor) acts on.
+        pub const TORQUE_LINKS: &'static [usize] = &[#(#torque_links),*];
     }
 }
 
