@@ -63,18 +63,28 @@ impl Visitor for Eval<'_> {
         let qd: &[SVector<f64, NQ>] = bytemuck::cast_slice(view.qd);
         let widths = self.op.widths(NQ, NU);
         let op = self.op;
+        // The energy reads no input.
+        let nu = if matches!(op, Op::Energy) { 0 } else { NU };
+        // One input for every row (or none): one block's worth of copies, made once.
+        let broadcast = if nu == 0 || view.u_broadcast {
+            let one = if nu == 0 {
+                SVector::zeros()
+            } else {
+                SVector::from_column_slice(&view.u[..NU])
+            };
+            vec![one; BLOCK_ROWS.min(view.rows)]
+        } else {
+            Vec::new()
+        };
         for_each_block(view.rows, BLOCK_ROWS, self.outs, &widths, |first, outs| {
             let n = outs[0].len() / widths[0];
             let rows = first..first + n;
             let (q, qd) = (&q[rows.clone()], &qd[rows]);
-            // The energy reads no input.
-            let nu = if matches!(op, Op::Energy) { 0 } else { NU };
-            let u_rows = if nu == 0 {
-                &[][..]
-            } else if view.u_broadcast {
-                &view.u[..NU]
+            let (u_rows, u): (&[f64], &[SVector<f64, NU>]) = if broadcast.is_empty() {
+                let u_rows = &view.u[first * NU..(first + n) * NU];
+                (u_rows, bytemuck::cast_slice(u_rows))
             } else {
-                &view.u[first * NU..(first + n) * NU]
+                (&view.u[..nu], &broadcast[..n])
             };
             if !surely_valid::<M, NQ, NU>(q, qd, u_rows) {
                 // The fast test is only sufficient: the full checks find (and word) the row.
@@ -83,18 +93,6 @@ impl Visitor for Eval<'_> {
                     check_state(&links, qk, qdk, uk).map_err(|e| (first + k, e))?;
                 }
             }
-            let broadcast;
-            let u: &[SVector<f64, NU>] = if nu == 0 || view.u_broadcast {
-                let one = if nu == 0 {
-                    SVector::zeros()
-                } else {
-                    SVector::from_column_slice(&view.u[..NU])
-                };
-                broadcast = vec![one; n];
-                &broadcast
-            } else {
-                bytemuck::cast_slice(&view.u[first * NU..(first + n) * NU])
-            };
             let lengths = |e: lanes::BatchError| (first, format!("internal error: {e}"));
             match op {
                 Op::ForwardDynamics => {
@@ -143,9 +141,9 @@ impl Visitor for Eval<'_> {
 }
 
 /// A sufficient test that every row of a block passes [`check_state`], branch-free over the
-/// rows so that it runs at the speed of the data: every component finite (`x · 0 = 0`),
-/// `|q_i|² − 1| ≤ tol` and `|q_iᵀ q̇_i| ≤ tol` for each link (`ends`: where each link's
-/// coordinates end), as `check_state`'s own fast path.
+/// rows so that it runs at the speed of the data: every component finite, `|q_i|² − 1| ≤ tol`
+/// and `|q_iᵀ q̇_i| ≤ tol` for each link of `M::MANIFOLDS`: `check_state`'s own fast path
+/// (`input::surely_valid`, one row at a time), over a block.
 fn surely_valid<M, const NQ: usize, const NU: usize>(
     q: &[SVector<f64, NQ>],
     qd: &[SVector<f64, NQ>],

@@ -212,10 +212,7 @@ where
     #[must_use]
     pub fn energy_rates(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NU> {
         let (effect, accel, _) = self.channels(q, qd);
-        match accel.try_inverse() {
-            Some(inv) => inv.transpose() * effect,
-            None => effect,
-        }
+        rates(&effect, accel.try_inverse().as_ref())
     }
 
     /// The pumping direction of channel `j`: `h_j / h_s,j`, or `sign(h_j)` without a scale.
@@ -314,20 +311,17 @@ where
             Some(o) => q[o] * qd[o + 1] - q[o + 1] * qd[o],
             None => 0.0,
         });
-        let u = match accel.try_inverse() {
+        let inv = accel.try_inverse();
+        let h = rates(&effect, inv.as_ref());
+        let target = SVector::<f64, NU>::from_fn(|j, _| {
+            self.gain[j] * gap * self.pump(j, h[j]) - self.damping[j] * omega[j]
+        });
+        let u = match inv {
             // Acceleration level (Åström–Furuta): the turned links' angular accelerations `a`
-            // are the inputs, `u = A⁻¹ (a − a₀)`; the effect of `a` on `Ė_p` is `effectᵀ A⁻¹`.
-            Some(inv) => {
-                let h = inv.transpose() * effect;
-                let target = SVector::<f64, NU>::from_fn(|j, _| {
-                    self.gain[j] * gap * self.pump(j, h[j]) - self.damping[j] * omega[j]
-                });
-                inv * (target - free_accel)
-            }
-            // Inputs that share a link: torque level.
-            None => SVector::<f64, NU>::from_fn(|j, _| {
-                self.gain[j] * gap * self.pump(j, effect[j]) - self.damping[j] * omega[j]
-            }),
+            // are the inputs, `u = A⁻¹ (a − a₀)`.
+            Some(inv) => inv * (target - free_accel),
+            // Inputs that share a link: torque level, the target is the input.
+            None => target,
         };
         u.zip_map(&self.u_max, saturate)
     }
@@ -337,6 +331,18 @@ where
 /// reaches the top, so the pumping direction `h / h_s` saturates the input over most of a large
 /// swing (as the sign law does) and is linear where `h` is small.
 pub const PUMP_SHARPNESS: f64 = 8.0;
+
+/// `h`: the effect on `Ė_p` of the turned links' accelerations, `effectᵀ A⁻¹` (acceleration
+/// level, `A = ∂a/∂u` invertible), or of the inputs themselves, `effect` (torque level).
+fn rates<const NU: usize>(
+    effect: &SVector<f64, NU>,
+    inv: Option<&SMatrix<f64, NU, NU>>,
+) -> SVector<f64, NU> {
+    match inv {
+        Some(inv) => inv.transpose() * effect,
+        None => *effect,
+    }
+}
 
 fn sign(x: f64) -> f64 {
     if x > 0.0 {
